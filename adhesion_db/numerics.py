@@ -1,0 +1,77 @@
+"""The numerical settings of a run, their defaults and their fingerprint.
+
+A store keeps runs of one fingerprint only, so results of other numerics (or of another
+solver version) never mix silently with the stored ones.
+"""
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+from dataclasses import dataclass
+
+from .validation import check_choice, check_int, check_real
+
+#: bumped whenever a change of the solver changes its numbers
+SOLVER_VERSION = "1"
+
+
+@dataclass(frozen=True)
+class Numerics:
+    """Discretisation and time-stepping settings (lengths of the mesh in units of a0).
+
+    mesh="graded" (default): elements of ``edge_a0`` a0 over the outer ``fine_fraction``
+    of the punch, widening linearly to ``center_a0`` a0 at its centre, half elements at
+    the edges, symmetric (Galerkin) influence matrix.  mesh="uniform" with M elements:
+    the paper's discretisation (full overlapping triangles, collocation, eq. vm2).
+    """
+
+    mesh: str = "graded"
+    M: int | None = None
+    edge_a0: float = 0.16
+    center_a0: float = 1.3
+    fine_fraction: float = 0.15
+    max_ddelta: float = 0.02
+    max_dH: float = 0.05
+    tol: float = 1e-9
+    max_steps: int = 20000
+    H_stop: float = 20.0
+    stop_when_detached: bool = True
+
+    def __post_init__(self):
+        check_choice("mesh", self.mesh, ("graded", "uniform"))
+        if self.mesh == "uniform":
+            if self.M is None:
+                raise ValueError("M must be given for mesh='uniform' (an integer in [8, 20000])")
+            object.__setattr__(self, "M", check_int("M", self.M, 8, 20000))
+        elif self.M is not None:
+            raise ValueError("M sets a uniform mesh: pass mesh='uniform' with M, or neither")
+        check_real("edge_a0", self.edge_a0, 1e-4, 10.0)
+        check_real("center_a0", self.center_a0, self.edge_a0, 100.0)
+        check_real("fine_fraction", self.fine_fraction, 0.0, 1.0, lo_open=True)
+        check_real("max_ddelta", self.max_ddelta, 1e-6, 1.0)
+        check_real("max_dH", self.max_dH, 1e-6, 1.0)
+        check_real("tol", self.tol, 1e-14, 1e-3)
+        check_int("max_steps", self.max_steps, 10, 10_000_000)
+        check_real("H_stop", self.H_stop, 2.0, 1e6)
+
+    @classmethod
+    def resolve(cls, M=None, mesh=None, **kw) -> "Numerics":
+        """Numerics from the arguments of ``simulate``: ``M`` alone means a uniform mesh."""
+        if mesh is None:
+            mesh = "uniform" if M is not None else "graded"
+        return cls(mesh=mesh, M=M, **kw)
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+    @property
+    def fingerprint(self) -> str:
+        """sha1 (12 hex digits) of the settings and SOLVER_VERSION."""
+        blob = json.dumps({"solver_version": SOLVER_VERSION, **self.to_dict()}, sort_keys=True)
+        return hashlib.sha1(blob.encode()).hexdigest()[:12]
+
+    def to_attrs(self) -> dict:
+        """netCDF-safe attributes: the settings as JSON, the fingerprint, the solver version."""
+        return {"numerics": json.dumps(self.to_dict(), sort_keys=True),
+                "numerics_fingerprint": self.fingerprint, "solver_version": SOLVER_VERSION}
