@@ -85,7 +85,7 @@ def _checked(name, x, lo=None, hi=None, lo_open=False, hi_open=False, allow_inf=
     if hi is not None:
         ok &= (a < hi) if hi_open else (a <= hi)
     if not ok.all():
-        check_real(name, a[~ok].flat[0], lo, hi, lo_open, hi_open, allow_inf)
+        check_real(name, float(a[~ok].flat[0]), lo, hi, lo_open, hi_open, allow_inf)
     return a
 
 
