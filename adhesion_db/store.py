@@ -812,7 +812,7 @@ def _journal_files(path):
 
 
 def read_journal(path):
-    """[(file, meta, records, var_specs)] of the journal of ``path`` (files that vanish
+    """[(file, meta, grid, records, var_specs)] of the journal of ``path`` (files that vanish
     while being read, merged by a concurrent writer, are skipped)."""
     out = []
     for f in _journal_files(path):
@@ -875,7 +875,7 @@ class Store:
 
     def replay_journal(self, entries=None):
         """Merge the journal (or ``entries`` from :func:`read_journal`) into memory."""
-        for f, meta, records, specs in (read_journal(self.path) if entries is None else entries):
+        for f, meta, _grid, records, specs in (read_journal(self.path) if entries is None else entries):
             diff = self.meta.differences(meta)
             if diff:
                 raise StoreError(f"journal entry {f} of store {self.path} was made with other "

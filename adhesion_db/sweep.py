@@ -210,10 +210,14 @@ def _dask(tasks, runner, meta, scheduler, workers):
                    f"{os.urandom(4).hex()}")
             fut = client.submit(execute, runner, kw, meta, key=key, pure=False)
             futures[fut.key] = (fut, kw)
+        yield None, None   # cluster up and runs submitted: the clock of the ETA starts
         for fut in as_completed([f for f, _ in futures.values()]):
             kw = futures.pop(fut.key)[1]
-            if fut.status == "error":
-                exc = fut.exception()
+            if fut.status != "finished":
+                try:
+                    exc = fut.exception()
+                except BaseException as e:  # cancelled
+                    exc = e
                 rec = RunRecord.failed(kw["b_a0"], kw["a_a0"], kw["rate"], kw["protocol"],
                                        f"worker error {type(exc).__name__}: {exc}", math.nan,
                                        meta)
@@ -326,6 +330,9 @@ def sweep(store, a_a0, b_a0, rate, protocol=("T2",), k=0.1, Sigma0=0.05,
             last_flush, flush_cost = time.monotonic(), 0.0
             try:
                 for kw, rec in results:
+                    if rec is None:
+                        t_start = time.monotonic()
+                        continue
                     rec = _check_key(rec, kw)
                     st.add_run(rec)
                     st.journal(rec)
