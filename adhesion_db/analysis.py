@@ -21,7 +21,7 @@ Definitions (all dimensionless as in the paper's section 5):
 * uniform (cohesive) detachment: the crack advanced by less than ``uniform_tol`` (1e-3 a)
   before pull-off, i.e. a_c_po >= 0.999 for a crack starting at the edge.  Then V_c is
   undefined: NaN, and ``uniform_detachment`` = 1.
-* V_c (eq. V_c = -da_c/dt), in h0/tau: see :func:`_line_fit` and :func:`_pulloff_core`.
+* V_c (eq. V_c = -da_c/dt), in h0/tau, and its uncertainty: see :func:`_pulloff_core`.
 * w_sep: see :func:`_lj_tail` and :func:`pulloff`.
 """
 from __future__ import annotations
@@ -33,7 +33,7 @@ import xarray as xr
 
 from .groups import ALPHA_LJ, H_PEAK, a_over_h0, b_over_h0
 from .protocol import STAGE_MEANINGS, UNLOADING
-from .validation import check_real
+from .validation import check_choice, check_real
 
 #: the variables along ``time`` that the analysis reads
 RUN_VARS = ("t", "delta", "sigma_mean", "a_c", "stage")
@@ -41,6 +41,8 @@ RUN_VARS = ("t", "delta", "sigma_mean", "a_c", "stage")
 UNIFORM_TOL = 1e-3
 #: crack advance (in units of a0) of the window of the V_c fit (the second window is twice it)
 WINDOW_A0 = 2.0
+#: ... but the window spans at least this many of the largest single-step jumps of a_c
+MIN_JUMPS = 4.0
 
 _OUTPUTS = {  # name: (units, long_name)
     "sigma_po": ("1", "pull-off stress P_po/(2 a L sigma0): max sigma_mean during unloading"),
@@ -52,6 +54,7 @@ _OUTPUTS = {  # name: (units, long_name)
                                 "pull-off, V_c undefined; 0: detachment by a crack"),
     "V_c": ("1", "crack speed V_c tau/h0 = -(da_c/dt) tau/h0 at pull-off"),
     "V_c_err": ("1", "uncertainty of V_c tau/h0 (fit standard error and window spread)"),
+    "V_c_fit": ("1", "degree of the local polynomial fit of a_c(t) giving V_c (1 or 2)"),
     "dgamma_eff": ("1", "effective surface energy Delta gamma_eff/Delta gamma0, eq. dgeff "
                         "with (a/a_c)^2"),
     "w_sep": ("1", "work of separation w_sep/(2 a L Delta gamma0) = (1/alpha_LJ) "
@@ -76,37 +79,46 @@ def _take(x, i):
     return np.take_along_axis(x, i[..., None], axis=-1)[..., 0]
 
 
-def _line_fit(t, y, win):
-    """Least-squares line y = y0 + s t over the samples ``win`` (contiguous along the last axis).
+def _poly_fit(t, y, win, t0, degree):
+    """Least-squares polynomial of ``degree`` in (t - t0) over the samples ``win`` (contiguous
+    along the last axis); returns its slope dy/dt at t0 and the standard error of that slope.
 
-    Returns (s, se).  The residuals of a crack front advancing in node-sized jumps are a
-    staircase, strongly correlated, so the textbook standard error (N independent samples)
-    would shrink with the sampling rate, not with the number of jumps.  We count the
-    independent samples as the number of runs of equal residual sign, N_eff (about two per
-    jump for a staircase, about N/2 for white noise):
-    se = sqrt(sum r^2 / (N - 2) / S_tt * N / N_eff).  NaN where N < 3.
+    The residuals of a crack front advancing in node-sized jumps are a staircase, strongly
+    correlated, so the textbook standard error (N independent samples) would shrink with
+    the sampling rate, not with the number of jumps.  We count the independent samples as
+    N_eff = the number of runs of equal residual sign (about two per jump for a staircase,
+    about N/2 for white noise): var = sum r^2 / (N - p) (X'X)^-1_11 N / N_eff, p = degree + 1.
+    NaN where N < p + 1.
     """
+    p = degree + 1
     n = _sum(win)
-    tm = _sum(np.where(win, t, 0.0)) / n
-    ym = _sum(np.where(win, y, 0.0)) / n
-    dt = np.where(win, t - tm[..., None], 0.0)
-    dy = np.where(win, y - ym[..., None], 0.0)
-    stt = _sum(dt * dt)
-    s = _sum(dt * dy) / stt
-    r = dy - s[..., None] * dt
+    span = np.max(np.where(win, t0[..., None] - t, 0.0), axis=-1)
+    s = np.where(win, (t - t0[..., None]) / span[..., None], 0.0)      # in [-1, 0]
+    pw = [np.where(win, 1.0, 0.0)]
+    for _ in range(2 * degree):
+        pw.append(pw[-1] * s)
+    mom = [_sum(x) for x in pw]
+    A = np.stack([np.stack([mom[i + j] for j in range(p)], -1) for i in range(p)], -2)
+    rhs = np.stack([_sum(np.where(win, y, 0.0) * pw[i]) for i in range(p)], -1)
+    ok = (n >= p + 1) & (span > 0)
+    A = np.where(ok[..., None, None], A, np.eye(p))
+    Ainv = np.linalg.inv(A)
+    c = np.einsum("...ij,...j->...i", Ainv, rhs)
+    r = np.where(win, y, 0.0) - sum(c[..., i, None] * pw[i] for i in range(p))
     pos = r > 0
     runs = 1 + _sum(win[..., 1:] & win[..., :-1] & (pos[..., 1:] != pos[..., :-1]))
-    se = np.sqrt(_sum(r * r) / (n - 2) / stt * n / runs)
-    ok = (n >= 3) & (stt > 0)
-    return np.where(ok, s, np.nan), np.where(ok, se, np.nan)
+    se = np.sqrt(_sum(r * r) / (n - p) * Ainv[..., 1, 1] * n / runs) / span
+    return np.where(ok, c[..., 1] / span, np.nan), np.where(ok, se, np.nan)
 
 
-def _crack_window(a_c, before, a_c_po, a_c_start, ell):
-    """The samples from the last one with a_c >= min(a_c_po + ell, a_c_start) up to pull-off:
-    the last ``ell`` (in units of a) of crack advance, or all of it if the crack grew less."""
+def _crack_window(a_c, before, a_c_po, a_c_start, ell, ipo, n_min):
+    """The V_c fit window: the samples up to pull-off (``before``) covering the last ``ell``
+    (units of a) of crack advance, and at least ``n_min`` samples, but none before the last
+    sample at a_c_start (the crack start: the uncracked plateau would bend the fit)."""
     j = np.arange(a_c.shape[-1])
-    thr = np.minimum(a_c_po + ell, a_c_start)[..., None]
-    j0 = np.max(np.where(before & (a_c >= thr), j, -1), axis=-1)
+    last = lambda m: np.max(np.where(before & m, j, -1), axis=-1)  # noqa: E731
+    j_adv = last(a_c >= np.minimum(a_c_po + ell, a_c_start)[..., None])
+    j0 = np.maximum(np.minimum(j_adv, ipo - n_min + 1), last(a_c >= a_c_start[..., None]))
     return before & (j >= j0[..., None])
 
 
@@ -130,19 +142,26 @@ def _lj_tail(sigma_end):
     return np.where(sigma_end >= 1.0, np.nan, tail)
 
 
-def _pulloff_core(t, delta, sigma, a_c, stage, ell, uniform_tol):
+def _pulloff_core(t, delta, sigma, a_c, stage, ell, uniform_tol, min_jumps, degree):
     """The pull-off quantities of runs along the last axis (any leading shape, a gufunc).
 
-    ``ell`` is the V_c window as a crack advance in units of a (broadcast over the leading
-    dims).  Returns sigma_po, delta_po, delta_P, t_po, a_c_po, uniform, slope, slope_err
-    (d(a_c/a)/d(t/tau)), work (int sigma d(-delta) from delta_P to the last sample) and
-    tail (:func:`_lj_tail`).
+    Returns sigma_po, delta_po, delta_P, t_po, a_c_po, uniform, slope, slope_err (of
+    d(a_c/a)/d(t/tau) at pull-off), fit (its degree), work (int sigma d(-delta) from
+    delta_P to the last sample) and tail (:func:`_lj_tail`).
 
-    V_c: a least-squares line a_c(t) over the last ``ell`` of crack advance before pull-off
-    (pull-off sample included), slope s1 and its standard error se1 (:func:`_line_fit`), and
-    over the last 2 ell, slope s2.  slope = s1, slope_err = sqrt(se1^2 + (s1 - s2)^2): for
-    an accelerating crack the window mean lags the speed at pull-off by about the
-    acceleration times half the window duration, which |s1 - s2| bounds.
+    V_c (eq. V_c = -da_c/dt).  The crack front of a BEM run advances in node-sized jumps
+    (lattice trapping) and accelerates towards pull-off, so a two-point difference is
+    noise and a wide window is biased.  Window 1 covers the last ``ell`` of crack advance
+    before pull-off (pull-off sample included; ``ell`` in units of a, raised to
+    ``min_jumps`` times the largest single-step drop of a_c before pull-off, at most half
+    the crack growth, and at least 2 p + 1 samples, p = degree + 1), window 2 twice that
+    (at most all the growth, at least 4 p + 2 samples).  On each a least-squares polynomial
+    of a_c in t (:func:`_poly_fit`) gives the slope at t_po: s1 with standard error se1,
+    and s2.  slope = s1, slope_err = sqrt(se1^2 + (s1 - s2)^2): |s1 - s2| measures how much
+    the answer depends on the window, i.e. the lag of a fit that cannot follow the
+    acceleration.  ``degree`` None fits lines and parabolas and keeps, run by run, the
+    one with the smaller slope_err (lines win on staircases, parabolas on smooth
+    accelerating fronts); 1 or 2 forces it.
     """
     with np.errstate(all="ignore"):
         j = np.arange(t.shape[-1])
@@ -154,13 +173,22 @@ def _pulloff_core(t, delta, sigma, a_c, stage, ell, uniform_tol):
                                             for x in (sigma, delta, t, a_c))
         before = unl & (j <= ipo[..., None])
         a_c_start = np.max(np.where(before, a_c, -np.inf), axis=-1)
-        uniform = a_c_start - a_c_po <= uniform_tol
-        ell = np.broadcast_to(ell, has.shape)
-        (s1, se1), (s2, _) = (
-            _line_fit(t, a_c, _crack_window(a_c, before, a_c_po, a_c_start, m * ell))
-            for m in (1.0, 2.0))
-        slope = np.where(uniform, np.nan, s1)
-        slope_err = np.where(uniform, np.nan, np.hypot(se1, s1 - s2))
+        adv = a_c_start - a_c_po
+        uniform = adv <= uniform_tol
+        jump = np.max(np.where(before[..., 1:] & before[..., :-1],
+                               a_c[..., :-1] - a_c[..., 1:], 0.0), axis=-1)
+        ell = np.maximum(ell, min_jumps * jump)
+        best = np.full((3,) + has.shape, np.nan)  # slope, its error, degree
+        for deg in (1, 2) if degree is None else (degree,):
+            (s1, se1), (s2, _) = (
+                _poly_fit(t, a_c, _crack_window(a_c, before, a_c_po, a_c_start, w, ipo, m),
+                          t_po, deg)
+                for w, m in ((np.minimum(ell, adv / 2), 2 * deg + 1),
+                             (np.minimum(2 * ell, adv), 4 * deg + 2)))
+            err = np.hypot(se1, s1 - s2)
+            better = (err < best[1]) | (np.isnan(best[1]) & ~np.isnan(err))
+            best = np.where(better, np.stack([s1, err, np.full_like(s1, deg)]), best)
+        slope, slope_err, fit = np.where(uniform, np.nan, best)
 
         # delta_P: last tensile crossing before pull-off (k: first tensile sample)
         k = j[1:]
@@ -178,7 +206,8 @@ def _pulloff_core(t, delta, sigma, a_c, stage, ell, uniform_tol):
         ilast = np.max(np.where(unl, j, 0), axis=-1)
         tail = np.where(has, _lj_tail(_take(sigma, ilast)), np.nan)
         uniform = np.where(has, uniform.astype(float), np.nan)
-    return sigma_po, delta_po, delta_P, t_po, a_c_po, uniform, slope, slope_err, work, tail
+    return (sigma_po, delta_po, delta_P, t_po, a_c_po, uniform, slope, slope_err, fit, work,
+            tail)
 
 
 def _param(ds, name):
@@ -208,7 +237,8 @@ def _status(ds):
     return float(detached), status
 
 
-def pulloff(ds, *, window_a0=WINDOW_A0, uniform_tol=UNIFORM_TOL, tail=True):
+def pulloff(ds, *, window_a0=WINDOW_A0, min_jumps=MIN_JUMPS, degree=None,
+            uniform_tol=UNIFORM_TOL, tail=True):
     """Pull-off quantities of one run or of every run of a stored sweep (section 5).
 
     Parameters
@@ -222,6 +252,11 @@ def pulloff(ds, *, window_a0=WINDOW_A0, uniform_tol=UNIFORM_TOL, tail=True):
         crack advance, in units of a0, of the window of the V_c fit (default 2 a0: 8 relaxed
         LJ process zones a0/4, 12 edge elements of the default graded mesh, 3 elements of
         the paper's uniform M = 200 at a/a0 = 64.85); the second window is twice as long.
+    min_jumps : float
+        the window spans at least this many times the largest single-step drop of a_c
+        before pull-off (a node snap), whatever the mesh (default 4).
+    degree : None, 1 or 2
+        local polynomial of the V_c fit; None (default): the better of both, run by run.
     uniform_tol : float
         crack advance (units of a) below which detachment counts as uniform (default 1e-3).
     tail : bool
@@ -230,8 +265,9 @@ def pulloff(ds, *, window_a0=WINDOW_A0, uniform_tol=UNIFORM_TOL, tail=True):
     Returns
     -------
     xarray.Dataset over the run dims (0-d for one run), lazy if ``ds`` is: sigma_po,
-    delta_po, delta_P, t_po, a_c_po, uniform_detachment, V_c, V_c_err, dgamma_eff, w_sep,
-    w_sep_paper, w_sep_tail, detached and (if present) status; units and long_name on each.
+    delta_po, delta_P, t_po, a_c_po, uniform_detachment, V_c, V_c_err, V_c_fit,
+    dgamma_eff, w_sep, w_sep_paper, w_sep_tail, detached and (if present) status; units and
+    long_name on each.
 
     * V_c = -(d(a_c/a)/d(t/tau)) a/h0, a/h0 = (a/a0) 9 sqrt3 pi/(32 Sigma0) (eq. a0); NaN
       for uniform detachment.  Estimator and V_c_err: :func:`_pulloff_core`.
@@ -254,6 +290,8 @@ def pulloff(ds, *, window_a0=WINDOW_A0, uniform_tol=UNIFORM_TOL, tail=True):
     if "time" not in ds["t"].dims:
         raise ValueError(f"pulloff: variable 't' has no 'time' dimension (dims {ds['t'].dims})")
     window_a0 = check_real("window_a0", window_a0, 0.0, None, lo_open=True)
+    min_jumps = check_real("min_jumps", min_jumps, 0.0, None)
+    check_choice("degree", degree, (None, 1, 2))
     uniform_tol = check_real("uniform_tol", uniform_tol, 0.0, 1.0, lo_open=True, hi_open=True)
     a_a0, b_a0, Sigma0 = (_param(ds, n) for n in ("a_a0", "b_a0", "Sigma0"))
     detached, status = _status(ds)
@@ -262,10 +300,10 @@ def pulloff(ds, *, window_a0=WINDOW_A0, uniform_tol=UNIFORM_TOL, tail=True):
     if run.chunks:
         run = run.chunk({"time": -1})
     names = ("sigma_po", "delta_po", "delta_P", "t_po", "a_c_po", "uniform_detachment",
-             "slope", "slope_err", "work", "tail")
+             "slope", "slope_err", "V_c_fit", "work", "tail")
     res = xr.apply_ufunc(
         _pulloff_core, *(run[v] for v in RUN_VARS), window_a0 / a_a0,
-        kwargs={"uniform_tol": uniform_tol},
+        kwargs={"uniform_tol": uniform_tol, "min_jumps": min_jumps, "degree": degree},
         input_core_dims=[["time"]] * len(RUN_VARS) + [[]],
         output_core_dims=[[]] * len(names), dask="parallelized",
         output_dtypes=[float] * len(names))
@@ -278,7 +316,7 @@ def pulloff(ds, *, window_a0=WINDOW_A0, uniform_tol=UNIFORM_TOL, tail=True):
     w_tail = r["tail"] if tail else 0.0 * r["tail"]
     w_paper = xr.where(detached == 1, r["work"] + w_tail, np.nan)
     out = {k: r[k] for k in ("sigma_po", "delta_po", "delta_P", "t_po", "a_c_po",
-                             "uniform_detachment")}
+                             "uniform_detachment", "V_c_fit")}
     out.update(
         V_c=-r["slope"] * a_h0,
         V_c_err=r["slope_err"] * a_h0,
@@ -297,7 +335,8 @@ def pulloff(ds, *, window_a0=WINDOW_A0, uniform_tol=UNIFORM_TOL, tail=True):
     po["uniform_detachment"].attrs.update(flag_values=np.array([0, 1], "i1"),
                                           flag_meanings="crack uniform")
     po = po.assign_coords({d: ds[d] for d in dims if d in ds.coords})
-    po.attrs = dict(ds.attrs, pulloff_window_a0=window_a0, pulloff_uniform_tol=uniform_tol,
+    po.attrs = dict(ds.attrs, pulloff_window_a0=window_a0, pulloff_min_jumps=min_jumps,
+                    pulloff_uniform_tol=uniform_tol,
                     pulloff_tail=int(bool(tail)))
     return po
 

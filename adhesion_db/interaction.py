@@ -41,6 +41,13 @@ class LennardJones93:
         i8 = i2 * i2 * i2 * i2
         return self.C * (0.125 * i8 - 0.5 * i2)
 
+    def potential_change(self, H, dH):
+        """phi(H + dH) - phi(H) without cancellation (relative accuracy of the change)."""
+        r = np.log1p(dH / H)
+        i2 = 1.0 / (H * H)
+        i8 = i2 * i2 * i2 * i2
+        return self.C * (0.125 * i8 * np.expm1(-8.0 * r) - 0.5 * i2 * np.expm1(-2.0 * r))
+
     def to_attrs(self) -> dict:
         return {"interaction": self.name}
 
@@ -49,7 +56,7 @@ def make_law(law=None):
     """The default law (Lennard-Jones 3-9) or a user object with the three methods."""
     if law is None:
         return LennardJones93()
-    for m in ("traction", "slope", "potential"):
+    for m in ("traction", "slope", "potential", "potential_change"):
         if not callable(getattr(law, m, None)):
             raise ValueError(f"law must have a callable {m}(H) method; {law!r} has none")
     return law

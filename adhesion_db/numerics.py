@@ -31,7 +31,7 @@ class Numerics:
     edge_a0: float = 0.16
     center_a0: float = 1.3
     fine_fraction: float = 0.15
-    max_ddelta: float = 0.02
+    max_ddelta: float = 0.1
     max_dH: float = 0.05
     tol: float = 1e-9
     max_steps: int = 20000

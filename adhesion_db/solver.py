@@ -39,9 +39,21 @@ from .protocol import DWELL, INSTANT, LOADING, RELAXED, STAGE_MEANINGS, UNLOADIN
 from .validation import check_real
 from .viscoelastic import CreepCompliance, standard_linear_solid
 
-#: shortest step, as a change of delta (in h0): below it a jump is a snap
+#: shortest step, as a change of delta (in h0): below it a jump is a snap.  Up to the
+#: peak of sigma_mean the folds are located this finely (the peak of a fold is a square
+#: root in delta); once sigma_mean has fallen below POST_PEAK of its maximum they only
+#: shape the tail of the curve (w_sep) and SNAP_DDELTA_POST suffices.
 SNAP_DDELTA = 1e-7
-_MAX_NEWTON = 25
+SNAP_DDELTA_POST = 1e-4
+POST_PEAK = 0.9
+_MAX_NEWTON = 15
+_potrf = sla.get_lapack_funcs("potrf", dtype=np.float64)
+_potrs_raw = sla.get_lapack_funcs("potrs", dtype=np.float64)
+
+
+def _potrs(cf, b):
+    x, info = _potrs_raw(cf, b)
+    return x
 _MAX_DAMPED = 5000
 
 
@@ -55,37 +67,48 @@ class StepProblem:
         self._diag = np.diag_indices(self.n)
 
     def energy(self, H, Hf, c):
+        """Pi(H) of the module docstring (+inf when a gap is not positive)."""
         if np.any(H <= 0):
             return math.inf
         e = H - Hf
         return 0.5 / (self.S * c) * (e @ (self.Kst @ e)) + self.w @ self.law.potential(H)
+
+    def energy_change(self, H, dH, Ke, inv):
+        """Pi(H + dH) - Pi(H), accurate to the size of the change itself (so that descent
+        can be tested where Pi is flat, e.g. in the ghost of a fold)."""
+        Hn = H + dH
+        if np.any(Hn <= 0):
+            return math.inf
+        quad = inv * (dH @ Ke + 0.5 * (dH @ (self.Kst @ dH)))
+        return quad + self.w @ self.law.potential_change(H, dH)
 
     def solve(self, H, Hf, c, damped=False):
         """Newton (damped=False) or Levenberg-Marquardt descent (damped=True) from H.
 
         Returns (H, ok, iterations); ok means converged to a local minimum (positive
         definite Hessian).  Undamped Newton gives up at the first indefinite Hessian.
+        The damping lam W is a pseudo-time step 1/lam of the gradient flow of Pi: it
+        shrinks geometrically after each accepted descent step.
         """
         law, w, Kst = self.law, self.w, self.Kst
         inv = 1.0 / (self.S * c)
         H = H.copy()
-        E = self.energy(H, Hf, c)
-        if not math.isfinite(E):
+        if np.any(H <= 0):
             return H, False, 0
-        lam = 0.0      # damping: Hessian + lam W (lam in units of d sigma/dH)
+        lam = 0.0
         max_it = _MAX_DAMPED if damped else _MAX_NEWTON
         for it in range(1, max_it + 1):
-            grad = inv * (Kst @ (H - Hf)) + w * law.traction(H)
+            Ke = Kst @ (H - Hf)
+            grad = inv * Ke + w * law.traction(H)
             hess = inv * Kst
             hess[self._diag] += w * (law.slope(H) + lam)
-            try:
-                cf = sla.cho_factor(hess, check_finite=False)
-            except sla.LinAlgError:
+            cf, info = _potrf(hess)
+            if info != 0:
                 if not damped:
                     return H, False, it
                 lam = max(4.0 * lam, 1.0)
                 continue
-            dH = -sla.cho_solve(cf, grad, check_finite=False)
+            dH = -_potrs(cf, grad)
             big = float(np.max(np.abs(dH)))
             if not np.isfinite(big):
                 return H, False, it
@@ -97,25 +120,20 @@ class StepProblem:
                 s = float(np.min(-0.5 * H[shrink] / dH[shrink]))
             if big * s < 1e-6 and lam == 0.0:          # quadratic regime: no line search
                 H = H + s * dH
-                E = self.energy(H, Hf, c)
                 continue
             slope = float(grad @ dH)
-            while True:
-                Hn = H + s * dH
-                En = self.energy(Hn, Hf, c)
-                if En <= E + 1e-4 * s * slope:
+            while s > 1e-12:
+                if self.energy_change(H, s * dH, Ke, inv) <= 1e-4 * s * slope:
                     break
                 s *= 0.5
-                if s < 1e-12:
-                    if not damped:
-                        return H, False, it
-                    break
-            if s < 1e-12:
+            if s <= 1e-12:
+                if not damped:
+                    return H, False, it
                 lam = max(4.0 * lam, 1.0)
                 continue
-            H, E = Hn, En
+            H = H + s * dH
             if damped:
-                lam = lam / 3.0 if lam > 1e-8 else 0.0
+                lam = lam / 4.0 if lam > 1e-6 else 0.0
         return H, False, max_it
 
 
@@ -151,6 +169,8 @@ class Run:
         self.x = self.comp.x
         self.fields = list(fields)
         self.n_newton = 0
+        self.n_rejected = 0
+        self.n_snaps = 0
         self.records = {k: [] for k in ("t", "delta", "sigma_mean", "a_c", "stage")}
         self.snapshots = {}
         self.best = (-math.inf, None)
@@ -199,8 +219,8 @@ class Run:
 
     def _jump(self, H, Hn):
         """Largest gap change relative to the allowed max_dH (absolute near contact,
-        relative to H/3 beyond H = 3)."""
-        return float(np.max(np.abs(Hn - H) / np.maximum(1.0, H / 3.0))) / self.numerics.max_dH
+        relative beyond H = 1)."""
+        return float(np.max(np.abs(Hn - H) / np.maximum(1.0, H))) / self.numerics.max_dH
 
     def march(self, H, sig, u, t0, t1, delta_of_t, rate_of_stage, stage, dt_mode=None,
               record=True, stop=None):
@@ -212,6 +232,7 @@ class Run:
         dt = min(dmax0 * 0.25, t1 - t0) if math.isfinite(dmax0) else min(1e-3, t1 - t0)
         dt_min = SNAP_DDELTA / rate_of_stage if rate_of_stage > 0 else 1e-9
         Hprev, dtprev = None, None
+        dt_good = dt          # the last step size before a run of rejections
         delta = delta_of_t(t)
         steps = 0
         while t < t1:
@@ -220,7 +241,8 @@ class Run:
                 return H, sig, u, t, False
             dt = min(dt, t1 - t)
             # cap the change of delta; relax it once the punch has left (min H > 3)
-            cap = dmax0 * max(1.0, float(H.min()) / 3.0)
+            hmin = float(H.min())
+            cap = dmax0 * (1.0 if hmin < 3.0 else hmin)
             dt = min(dt, cap)
             tn = t + dt if (math.isinf(t1) or t1 - t - dt > 1e-12 * max(1.0, abs(t1))) else t1
             dnew = delta_of_t(tn)
@@ -228,14 +250,21 @@ class Run:
             c, e, b, f_new = self.material.step(mat_dt)
             hist = self._history(u, sig, e, b)
             ratio = (tn - t) / dtprev if Hprev is not None else 0.0
+            if record and rate_of_stage > 0 and self.records["sigma_mean"] and \
+                    self.records["sigma_mean"][-1] < POST_PEAK * self.best[0] and self.best[0] > 0:
+                dt_min = SNAP_DDELTA_POST / rate_of_stage
             at_min = dt <= dt_min * 1.0000001
             Hn, ok, snapped = self._step(H, Hprev, ratio, dnew, hist, c, at_min)
             if not ok:
                 if at_min:
                     self.status = f"failed: no equilibrium found at delta = {dnew:.6g}, t = {tn:.6g}"
                     return H, sig, u, t, False
+                self.n_rejected += 1
+                if dt > dt_good:
+                    dt_good = dt
                 dt = max(dt * 0.25, dt_min)
                 continue
+            self.n_snaps += bool(snapped)
             sig_n = self.law.traction(Hn)
             u = e[:, None] * u + b[:, None] * sig[None, :] + f_new[:, None] * sig_n[None, :]
             jump = self._jump(H, Hn)
@@ -247,7 +276,9 @@ class Run:
             if stop is not None and stop(H):
                 return H, sig, u, t, True
             grow = 2.0 if jump < 0.25 else min(2.0, max(0.5, 0.9 / max(jump, 1e-12) ** 0.5))
-            dt = max(dt * grow, dt_min)
+            # after a snap, go on with the step size that reached the fold
+            dt = max(dt_good if snapped else dt * grow, dt_min)
+            dt_good = dt
         return H, sig, u, t, True
 
     def run(self):
@@ -441,7 +472,8 @@ def _to_dataset(run, Sigma0, wall):
         **run.numerics.to_attrs(),
         "n_nodes": int(run.mesh.n),
         "status": run.status, "detached": int(run.status == "detached"),
-        "n_steps": int(s.size), "n_newton": int(run.n_newton), "wall_time": float(wall),
+        "n_steps": int(s.size), "n_newton": int(run.n_newton),
+        "n_rejected": int(run.n_rejected), "n_snaps": int(run.n_snaps), "wall_time": float(wall),
         "error_estimate": _error_estimate(np.asarray(r["t"]), s) if s.size > 2 else float("nan"),
         "version": __version__,
         "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),

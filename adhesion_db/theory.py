@@ -317,8 +317,8 @@ def _solve_increasing(fun, lo, hi, *args, rtol=1e-14, maxiter=100):
     """Elementwise root of fun(x, *args) -> (f, df/dx), f increasing, f(lo) <= 0 <= f(hi).
 
     Vectorised safeguarded Newton (rtsafe): start at hi, keep the bracket by the sign of
-    f, and bisect whenever a Newton step leaves it; stops per element when the step is
-    below rtol x.  Both residuals are convex in dg for k < 1, so from hi Newton is
+    f, and bisect whenever a Newton step leaves it; stops per element when the step (or
+    the bracket) is below max(rtol, 8 eps/f') x, the rounding floor of the root.  Both residuals are convex in dg for k < 1, so from hi Newton is
     monotone and quadratic; the bracket makes any other case safe.  Raises if an element
     has not converged after ``maxiter`` iterations (never returns NaN silently).
     """
@@ -333,10 +333,13 @@ def _solve_increasing(fun, lo, hi, *args, rtol=1e-14, maxiter=100):
         la = np.where(f < 0.0, xa, la)
         ha = np.where(f > 0.0, xa, ha)
         with np.errstate(divide="ignore", invalid="ignore"):
-            xn = xa - f / df
-        bad = ~((xn > la) & (xn < ha))
-        xn = np.where(bad, 0.5 * (la + ha), xn)
-        done = (f == 0.0) | (np.abs(xn - xa) <= rtol * np.abs(xa)) | (ha - la <= rtol * ha)
+            step = f / df
+        xn = xa - step
+        newton = (xn >= la) & (xn <= ha)  # False for NaN
+        xn = np.where(newton, xn, 0.5 * (la + ha))
+        with np.errstate(divide="ignore"):  # below the rounding floor eps x/df no step helps
+            tol = np.maximum(rtol, 8.0 * np.finfo(float).eps / np.abs(df)) * np.abs(xa)
+        done = (f == 0.0) | (newton & (np.abs(step) <= tol)) | (ha - la <= tol)
         x[act] = np.where(f == 0.0, xa, xn)
         lo[act], hi[act] = la, ha
         act = act[~done]
