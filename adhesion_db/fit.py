@@ -111,7 +111,7 @@ def _fit_one(V, dg, *, law, Sigma0, k, b_a0, finite_size, rule, fit_m, fit_c,
 
 def fit_theory(data, dgamma_eff=None, *, law="greenwood", Sigma0=None, k=None, b_a0=None,
                finite_size=True, rule="piecewise", fit_enhancement=True,
-               fit_velocity_scale=False, by=("b_a0",), min_plateau_fraction=0.5,
+               fit_velocity_scale=False, by=None, min_plateau_fraction=0.5,
                max_rel_se=0.5):
     """Fit `theory.greenwood` or `theory.persson_brener` to (V_c, dgamma_eff) data.
 
@@ -130,8 +130,8 @@ def fit_theory(data, dgamma_eff=None, *, law="greenwood", Sigma0=None, k=None, b
         else 1/k; with ``fit_enhancement=False`` the model is the theory curve with these.
     fit_enhancement, fit_velocity_scale : which of m (the plateau) and c (V -> c V) are
         fitted; at least one.
-    by : dims of the Dataset fitted separately (default one fit per b_a0); the points of
-        all other dims (rate, a_a0, protocol, ...) are pooled in each fit.
+    by : dims of the Dataset fitted separately (default: one fit per b_a0 if b_a0 is a
+        dim); the points of all other dims (rate, a_a0, protocol, ...) are pooled.
     min_plateau_fraction, max_rel_se : thresholds of the ill-posedness flags: the fastest
         point must reach this fraction of ln m (else m is an extrapolation), and a fitted
         parameter's relative standard error must not exceed max_rel_se.
@@ -151,77 +151,77 @@ def fit_theory(data, dgamma_eff=None, *, law="greenwood", Sigma0=None, k=None, b
         raise ValueError("fit_enhancement and fit_velocity_scale: at least one must be True")
     min_plateau_fraction = check_real("min_plateau_fraction", min_plateau_fraction, 0.0, 1.0)
     max_rel_se = check_real("max_rel_se", max_rel_se, 0.0, lo_open=True, allow_inf=True)
-    if isinstance(data, xr.Dataset):
-        if dgamma_eff is not None:
-            raise ValueError("dgamma_eff: give it only with an array of V, not with a Dataset")
-        for v in ("V_c", "dgamma_eff"):
-            if v not in data:
-                raise ValueError(f"data must hold a variable {v!r}; it has {list(data.data_vars)}")
-        attrs = data.attrs
-        V, dg = xr.broadcast(data["V_c"], data["dgamma_eff"])
-    else:
-        if dgamma_eff is None:
-            raise ValueError("dgamma_eff: required when data is an array of V")
-        V, dg = np.broadcast_arrays(np.asarray(data, float), np.asarray(dgamma_eff, float))
-        V, dg = xr.DataArray(V.ravel(), dims="point"), xr.DataArray(dg.ravel(), dims="point")
-        attrs, by = {}, ()
-    Sigma0 = attrs.get("Sigma0") if Sigma0 is None else Sigma0
-    if Sigma0 is None:
-        raise ValueError("Sigma0: required (not in the data's attributes)")
-    Sigma0 = check_real("Sigma0", Sigma0, 0.0, lo_open=True)
+    V, dg, attrs = _points(data, dgamma_eff)
+    Sigma0 = check_real("Sigma0", _required("Sigma0", Sigma0, attrs), 0.0, lo_open=True)
     k = attrs.get("k") if k is None else k
     k = None if k is None else check_real("k", k, 0.0, 1.0, lo_open=True)
     if k is None and not fit_enhancement:
         raise ValueError("k: required to hold the plateau at the theory (fit_enhancement=False)")
-    by = (by,) if isinstance(by, str) else tuple(by)
+    by = (("b_a0",) if "b_a0" in V.dims else ()) if by is None else (
+        (by,) if isinstance(by, str) else tuple(by))
     for d in by:
         if d not in V.dims:
             raise ValueError(f"by: {d!r} is not a dimension of the data {V.dims}")
     pooled = [d for d in V.dims if d not in by]
     if finite_size and "b_a0" in pooled and V.sizes["b_a0"] > 1:
         raise ValueError("by: must contain 'b_a0' when finite_size=True (one plateau per b_a0)")
-    if "b_a0" in V.coords and V["b_a0"].size == 1 and b_a0 is None:
-        b_a0 = float(V["b_a0"])
-    b_fixed = check_real("b_a0", attrs.get("b_a0", np.inf) if b_a0 is None else b_a0,
-                         0.0, lo_open=True, allow_inf=True)
-    Vt, dgt = V.transpose(*by, *pooled), dg.transpose(*by, *pooled)
-    shape = tuple(Vt.sizes[d] for d in by)
-    Va = Vt.values.reshape(int(np.prod(shape)), -1)
-    dga = dgt.values.reshape(Va.shape)
+    if b_a0 is None:
+        b_a0 = float(V["b_a0"]) if "b_a0" in V.coords and V["b_a0"].size == 1 else attrs.get("b_a0", np.inf)
+    b_a0 = check_real("b_a0", b_a0, 0.0, lo_open=True, allow_inf=True)
+
+    V, dg = V.transpose(*by, *pooled), dg.transpose(*by, *pooled)
+    shape = tuple(V.sizes[d] for d in by)
+    Va, dga = (a.values.reshape(int(np.prod(shape)), -1) for a in (V, dg))
     rows, labels, resid = [], [], np.empty(Va.shape)
     for i, idx in enumerate(np.ndindex(*shape)):
-        label = {d: (Vt[d].values[j].item() if d in Vt.coords else j) for d, j in zip(by, idx)}
-        b_i = (check_real("b_a0", label["b_a0"], 0.0, lo_open=True, allow_inf=True)
-               if "b_a0" in by else b_fixed)
+        label = {d: (V[d].values[j].item() if d in V.coords else j) for d, j in zip(by, idx)}
+        b_i = check_real("b_a0", label["b_a0"], 0.0, lo_open=True, allow_inf=True) if "b_a0" in by else b_a0
         row, resid[i] = _fit_one(Va[i], dga[i], law=law, Sigma0=Sigma0, k=k, b_a0=b_i,
                                  finite_size=finite_size, rule=rule, fit_m=fit_enhancement,
                                  fit_c=fit_velocity_scale,
                                  min_plateau_fraction=min_plateau_fraction, max_rel_se=max_rel_se)
         rows.append(row)
         labels.append(label)
-    coords = {d: Vt[d] for d in by if d in Vt.coords}
-    out = xr.Dataset(coords=coords)
+
+    out = xr.Dataset(coords={d: V[d] for d in by if d in V.coords})
     for name, long_name in _VARS.items():
-        if name in ("k_eff", "k_eff_se"):
-            continue
-        vals = np.array([r.get(name, np.nan) for r in rows]).reshape(shape)
-        out[name] = xr.DataArray(vals, dims=by, attrs={"long_name": long_name, "units": "1"})
-    out["k_eff"] = (1.0 / out["max_enhancement"]).assign_attrs(long_name=_VARS["k_eff"], units="1")
-    out["k_eff_se"] = (out["max_enhancement_se"] / out["max_enhancement"] ** 2).assign_attrs(
-        long_name=_VARS["k_eff_se"], units="1")
-    out["residual"] = xr.DataArray(resid.reshape(Vt.shape), dims=Vt.dims, coords=Vt.coords,
+        if not name.startswith("k_eff"):
+            vals = np.array([r.get(name, np.nan) for r in rows]).reshape(shape)
+            out[name] = xr.DataArray(vals, dims=by, attrs={"long_name": long_name, "units": "1"})
+    m, m_se = out["max_enhancement"], out["max_enhancement_se"]
+    out["k_eff"] = (1.0 / m).assign_attrs(long_name=_VARS["k_eff"], units="1")
+    out["k_eff_se"] = (m_se / m ** 2).assign_attrs(long_name=_VARS["k_eff_se"], units="1")
+    out["residual"] = xr.DataArray(resid.reshape(V.shape), dims=V.dims, coords=V.coords,
                                    attrs={"long_name": "ln(model) - ln(data)", "units": "1"})
     out.attrs.update(law=law, rule=rule, finite_size=int(finite_size), Sigma0=Sigma0,
-                     k=np.nan if k is None else k,
+                     k=np.nan if k is None else k, n_dropped_total=int(out["n_dropped"].sum()),
                      fitted=" ".join(["max_enhancement"] * fit_enhancement
                                      + ["velocity_scale"] * fit_velocity_scale))
-    bad = out["ill_posed"].values.astype(bool)
-    if bad.any():
-        where = [f"{labels[i]}: {rows[i]['reason']}" if by else rows[i]["reason"]
-                 for i in np.flatnonzero(bad.ravel())]
-        warnings.warn("fit_theory: the data do not constrain the fit -- " + " | ".join(where),
+    bad = [f"{lab}: {r['reason']}" if lab else r["reason"]
+           for lab, r in zip(labels, rows) if r["ill_posed"]]
+    if bad:
+        warnings.warn("fit_theory: the data do not constrain the fit -- " + " | ".join(bad),
                       IllPosedFitWarning, stacklevel=2)
-    dropped = int(out["n_dropped"].sum())
-    if dropped:
-        out.attrs["n_dropped_total"] = dropped
     return out
+
+
+def _points(data, dgamma_eff):
+    """(V, dgamma, attrs) as broadcast DataArrays from a Dataset or from two arrays."""
+    if isinstance(data, xr.Dataset):
+        if dgamma_eff is not None:
+            raise ValueError("dgamma_eff: give it only with an array of V, not with a Dataset")
+        for v in ("V_c", "dgamma_eff"):
+            if v not in data:
+                raise ValueError(f"data must hold a variable {v!r}; it has {list(data.data_vars)}")
+        return (*xr.broadcast(data["V_c"], data["dgamma_eff"]), data.attrs)
+    if dgamma_eff is None:
+        raise ValueError("dgamma_eff: required when data is an array of V")
+    V, dg = np.broadcast_arrays(np.asarray(data, float), np.asarray(dgamma_eff, float))
+    return xr.DataArray(V.ravel(), dims="point"), xr.DataArray(dg.ravel(), dims="point"), {}
+
+
+def _required(name, value, attrs):
+    value = attrs.get(name) if value is None else value
+    if value is None:
+        raise ValueError(f"{name}: required (not in the data's attributes)")
+    return value
