@@ -131,7 +131,8 @@ def _lj_tail(sigma_end):
     (H > 3^(1/6)) gap at which the LJ law gives the last sigma_mean:
     sigma/sigma0 = (8 alpha/3)(u^3 - u^9), u = 1/H, solved by the fixed point
     u = (3 sigma/(8 alpha) + u^9)^(1/3); tail = (8 alpha/3)(u^2/2 - u^8/8) ~ 4 alpha/(3 H^2)
-    (3.3e-3 alpha at H = 20).  0 where sigma_end <= 0; NaN where sigma_end >= 1 (not a tail).
+    (3.3e-3 alpha at H = 20).  0 where sigma_end <= 0; NaN where sigma_end >= 1 (the run
+    did not end on the far branch of the law: no tail can be added).
     """
     c = 3.0 * np.maximum(sigma_end, 0.0) / (8.0 * ALPHA_LJ)
     u = np.cbrt(c)
@@ -278,7 +279,7 @@ def pulloff(ds, *, window_a0=WINDOW_A0, min_jumps=MIN_JUMPS, degree=None,
       so that rigid uniform detachment gives exactly 1; ``w_sep_paper`` is the integral as
       the paper writes it (= alpha_LJ w_sep).  Both include the LJ tail beyond the last
       sample (``tail``), and are NaN for runs that did not detach (the integral is
-      incomplete).
+      incomplete) or, with ``tail``, whose last sigma_mean is >= 1 (not on the LJ tail).
     * all-NaN runs of a sweep give NaN everywhere.
 
     Raises ValueError naming a missing variable, dimension or attribute, or a bad argument.
@@ -313,7 +314,7 @@ def pulloff(ds, *, window_a0=WINDOW_A0, min_jumps=MIN_JUMPS, degree=None,
     b_hat = xr.apply_ufunc(b_over_h0, b_a0, Sigma0)
     present = run["t"].notnull().any("time")
     detached = xr.where(present, detached, np.nan)
-    w_tail = r["tail"] if tail else 0.0 * r["tail"]
+    w_tail = r["tail"] if tail else xr.zeros_like(r["tail"])
     w_paper = xr.where(detached == 1, r["work"] + w_tail, np.nan)
     out = {k: r[k] for k in ("sigma_po", "delta_po", "delta_P", "t_po", "a_c_po",
                              "uniform_detachment", "V_c_fit")}
@@ -329,7 +330,8 @@ def pulloff(ds, *, window_a0=WINDOW_A0, min_jumps=MIN_JUMPS, degree=None,
     po = xr.Dataset({k: xr.DataArray(v).transpose(*dims) for k, v in out.items()})
     if status is not None:
         po["status"] = status if isinstance(status, xr.DataArray) else xr.DataArray(status)
-        po["status"].attrs.update(long_name="run status (from the solver)", units="1")
+        po["status"].attrs.setdefault("long_name", "status of the run (from the solver)")
+        po["status"].attrs.setdefault("units", "1")
     for k, (units, long_name) in _OUTPUTS.items():
         po[k].attrs = {"units": units, "long_name": long_name}
     po["uniform_detachment"].attrs.update(flag_values=np.array([0, 1], "i1"),

@@ -145,6 +145,30 @@ def test_sweep_in_memory_and_dask_equal_the_per_run_numbers():
         assert float(got.V_c) == pytest.approx(run.attrs["true_V_c"], rel=0.3)
 
 
+def test_netcdf_store_lazy_and_eager_equal_get_run(tmp_path):
+    """Through the real store (adhesion_db.sweep/store, the stand-in runner): a missing
+    combination, open_store, xr.open_dataset(chunks={}) and get_run give the same numbers."""
+    sw = pytest.importorskip("adhesion_db.sweep")
+    st = pytest.importorskip("adhesion_db.store")
+    path = str(tmp_path / "s.nc")
+    kw = dict(scheduler="serial", runner="adhesion_db.sweep:synthetic_run", progress=False)
+    sw.sweep(path, a_a0=[10.0], b_a0=[1.0], rate=[1.0, 10.0], **kw)
+    sw.sweep(path, a_a0=[10.0, 20.0], b_a0=[1.0], rate=[1.0], **kw)   # (20, 10.0) missing
+    eager = pulloff(st.open_store(path), tail=False)
+    with xr.open_dataset(path, chunks={}) as lazy, warnings.catch_warnings():
+        warnings.simplefilter("error")
+        xr.testing.assert_identical(eager, pulloff(lazy, tail=False).compute())
+    assert np.isnan(eager.sigma_po.sel(a_a0=20.0, rate=10.0)).all()
+    store = st.open_store(path)
+    for a, r in ((10.0, 1.0), (10.0, 10.0), (20.0, 1.0)):
+        one = pulloff(st.get_run(store, 1.0, a, r, "T2"), tail=False)
+        got = eager.sel(b_a0=1.0, a_a0=a, rate=r, protocol="T2")
+        for k in one.data_vars:
+            if k != "status":
+                np.testing.assert_array_equal(got[k].values, one[k].values, err_msg=k)
+        assert float(got.w_sep) > 0
+
+
 def test_bad_input_raises_naming_the_culprit():
     run = synthetic_run()
     with pytest.raises(ValueError, match="a_c"):
