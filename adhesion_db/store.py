@@ -856,7 +856,9 @@ class Store:
         """The store at ``path`` checked against ``meta`` (StoreError saying what differs),
         or a new empty one.  Journaled runs of an interrupted sweep are merged in memory."""
         path = os.fspath(path)
-        for tmp in glob.glob(glob.escape(path) + ".tmp-*"):   # left by a killed writer
+        # torn temporary files left by a killed writer (we hold the lock: nobody writes)
+        for tmp in glob.glob(glob.escape(path) + ".tmp-*") + glob.glob(
+                os.path.join(glob.escape(journal_dir(path)), "*.tmp-*")):
             with contextlib.suppress(OSError):
                 os.unlink(tmp)
         if os.path.exists(path):

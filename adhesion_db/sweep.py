@@ -22,6 +22,7 @@ Schedulers
 """
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import importlib
 import json
@@ -281,6 +282,8 @@ def sweep(store, a_a0, b_a0, rate, protocol=("T2",), k=0.1, Sigma0=0.05,
     numerics = Numerics.resolve(M=M, mesh=mesh, **numerics_kw)
     num_attrs = numerics.to_attrs()
     retry_failed = bool(retry_failed)
+    if workers is not None:
+        workers = check_int("workers", workers, 1, 1024)
     flush_interval = check_real("flush_interval", flush_interval, 0.0, 1e6)
     if isinstance(scheduler, str) and scheduler in ("serial", "sync"):
         mode = "serial"
@@ -355,7 +358,7 @@ def sweep(store, a_a0, b_a0, rate, protocol=("T2",), k=0.1, Sigma0=0.05,
                         state.eta = state.elapsed / n * state.left if n else math.nan
                         state.store_seconds = st.write_seconds
                         state.run_seconds += float(rec.info.get("wall_time", 0.0) or 0.0)
-                        sink(state)
+                        sink(dataclasses.replace(state))
             finally:
                 results.close()
                 st.flush(note=f"sweep: {computed} runs computed ({failed} failed) on "
@@ -365,7 +368,7 @@ def sweep(store, a_a0, b_a0, rate, protocol=("T2",), k=0.1, Sigma0=0.05,
                     state.elapsed = time.monotonic() - t_start
                     state.eta = 0.0
                     state.store_seconds = st.write_seconds
-                    sink(state)
+                    sink(dataclasses.replace(state))
     return open_store(path)
 
 
