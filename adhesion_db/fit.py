@@ -54,7 +54,8 @@ def _fit_one(V, dg, *, law, Sigma0, k, b_a0, finite_size, rule, fit_m, fit_c,
         keep = np.isfinite(V) & (V >= 0.0) & np.isfinite(dg) & (dg > 0.0)
     Vk, lg = V[keep], np.log(dg[keep])
     n, p = Vk.size, fit_m + fit_c
-    m_th = np.nan if k is None else (theory.max_enhancement(b_a0, k, rule) if finite_size else 1.0 / k)
+    m_th = (np.nan if k is None else
+            theory.max_enhancement(b_a0, k, rule) if finite_size else 1.0 / k)
     out = dict(max_enhancement_theory=m_th, n_points=n, n_dropped=int(keep.size - n))
     resid = np.full(V.shape, np.nan)
     if n == 0:
@@ -166,7 +167,8 @@ def fit_theory(data, dgamma_eff=None, *, law="greenwood", Sigma0=None, k=None, b
     if finite_size and "b_a0" in pooled and V.sizes["b_a0"] > 1:
         raise ValueError("by: must contain 'b_a0' when finite_size=True (one plateau per b_a0)")
     if b_a0 is None:
-        b_a0 = float(V["b_a0"]) if "b_a0" in V.coords and V["b_a0"].size == 1 else attrs.get("b_a0", np.inf)
+        one = "b_a0" in V.coords and V["b_a0"].size == 1
+        b_a0 = float(V["b_a0"]) if one else attrs.get("b_a0", np.inf)
     b_a0 = check_real("b_a0", b_a0, 0.0, lo_open=True, allow_inf=True)
 
     V, dg = V.transpose(*by, *pooled), dg.transpose(*by, *pooled)
@@ -175,7 +177,8 @@ def fit_theory(data, dgamma_eff=None, *, law="greenwood", Sigma0=None, k=None, b
     rows, labels, resid = [], [], np.empty(Va.shape)
     for i, idx in enumerate(np.ndindex(*shape)):
         label = {d: (V[d].values[j].item() if d in V.coords else j) for d, j in zip(by, idx)}
-        b_i = check_real("b_a0", label["b_a0"], 0.0, lo_open=True, allow_inf=True) if "b_a0" in by else b_a0
+        b_i = (check_real("b_a0", label["b_a0"], 0.0, lo_open=True, allow_inf=True)
+               if "b_a0" in by else b_a0)
         row, resid[i] = _fit_one(Va[i], dga[i], law=law, Sigma0=Sigma0, k=k, b_a0=b_i,
                                  finite_size=finite_size, rule=rule, fit_m=fit_enhancement,
                                  fit_c=fit_velocity_scale,

@@ -63,9 +63,10 @@ __all__ = [
 
 RULES = ("piecewise", "as_written")
 LAWS = ("greenwood", "persson_brener")
-#: beta/Sigma0 of eq. GeffPB, 64/(9 sqrt 3) = 2 pi / A0_H0_SIGMA0: beta V = 2 pi V_c tau/a0.
+#: beta/Sigma0 of eq. GeffPB, 64/(9 sqrt 3) = 2 pi/A0_H0_SIGMA0: beta V = 2 pi V_c tau/a0.
 PB_BETA_SIGMA0 = 64.0 / (9.0 * math.sqrt(3.0))
-#: alpha Sigma0 V/dgamma of eq. GeffG, pi alpha_LJ/4 = A0_H0_SIGMA0/2: alpha = dgamma a0/(2 V_c tau).
+#: alpha Sigma0 V/dgamma of eq. GeffG, pi alpha_LJ/4 = A0_H0_SIGMA0/2:
+#: alpha = dgamma a0/(2 V_c tau) (so x = beta V/dgamma of eq. GeffPB is pi/alpha).
 GW_ALPHA_SIGMA0 = math.pi * ALPHA_LJ / 4.0
 
 
@@ -89,11 +90,12 @@ def _checked(name, x, lo=None, hi=None, lo_open=False, hi_open=False, allow_inf=
     return a
 
 
-def _elementwise(*names):
+def _elementwise(*names, dtype=float):
     """Decorator: the arguments ``names`` broadcast like numpy arrays.
 
     A DataArray among them makes the call go through `xarray.apply_ufunc` and return a
-    DataArray; a 0-d result is returned as a Python scalar; tuples element by element.
+    DataArray (dask-backed ones stay lazy, blockwise, and are checked when computed); a
+    0-d result is returned as a Python scalar.
     """
     def deco(f):
         sig = inspect.signature(f)
@@ -107,9 +109,9 @@ def _elementwise(*names):
             if any(isinstance(v, xr.DataArray) for v in vals):
                 def core(*arrs):
                     return f(**{**kw, **dict(zip(names, arrs))})
-                return xr.apply_ufunc(core, *vals, keep_attrs="drop")
-            out = f(**kw)
-            return tuple(map(_scalar, out)) if isinstance(out, tuple) else _scalar(out)
+                return xr.apply_ufunc(core, *vals, keep_attrs="drop", dask="parallelized",
+                                      output_dtypes=[dtype])
+            return _scalar(f(**kw))
         return wrapper
     return deco
 
@@ -195,7 +197,7 @@ def pulloff_bounds(b_a0, a_a0, k, zeta=1.0):
     return pulloff_elastic(b_a0, a_a0, 1.0, zeta), pulloff_elastic(b_a0, a_a0, k, zeta)
 
 
-@_elementwise("b_a0", "a_a0", "k", "zeta")
+@_elementwise("b_a0", "a_a0", "k", "zeta", dtype="<U10")
 def regime(b_a0, a_a0, k=1.0, zeta=1.0):
     """"cohesive" (b < b0), "thin-strip" (b0 <= b <= b1) or "half-plane" (b > b1).
 
@@ -318,11 +320,13 @@ def _solve_increasing(fun, lo, hi, *args, rtol=1e-14, maxiter=100):
 
     Vectorised safeguarded Newton (rtsafe): start at hi, keep the bracket by the sign of
     f, and bisect whenever a Newton step leaves it; stops per element when the step (or
-    the bracket) is below max(rtol, 8 eps/f') x, the rounding floor of the root.  Both residuals are convex in dg for k < 1, so from hi Newton is
-    monotone and quadratic; the bracket makes any other case safe.  Raises if an element
+    the bracket) is below max(rtol, 8 eps/f') x, the rounding floor of the root.  Both
+    residuals are convex in dg for k < 1, so from hi Newton is monotone and quadratic;
+    the bracket makes any other case safe.  Raises if an element
     has not converged after ``maxiter`` iterations (never returns NaN silently).
     """
-    lo, hi, *args = (np.array(a, dtype=float).ravel() for a in np.broadcast_arrays(lo, hi, *args))
+    lo, hi, *args = (np.array(a, dtype=float).ravel()
+                     for a in np.broadcast_arrays(lo, hi, *args))
     x = hi.copy()
     act = np.arange(x.size)
     for _ in range(maxiter):
@@ -374,8 +378,9 @@ def greenwood(V, k, Sigma0, b_a0=np.inf, rule="piecewise", zeta=1.0):
     Finite thickness ``b_a0`` (eq. GFinite): k -> 4/(pi b/a0) for b0 < b < b0inf,
     (pi/4) b/a0 for b < b0 (V-independent), eq. GeffG for b > b0inf; see the module
     docstring for ``rule`` ("piecewise", default, or "as_written") and ``zeta``.
-    V = V_c tau/h0 with tau the creep time; V, k (0 < k <= 1), Sigma0 > 0, b_a0 > 0
-    broadcast (numpy arrays or xarray.DataArray).
+    V = V_c tau/h0 with tau the creep time (V >= 0, inf allowed; NaN raises: drop
+    undefined speeds first); V, k (0 < k <= 1), Sigma0 > 0, b_a0 > 0 (inf allowed)
+    broadcast as numpy arrays or xarray.DataArray.
     """
     return _crack_law("greenwood", V, k, Sigma0, b_a0, rule, zeta)
 

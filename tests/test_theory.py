@@ -191,6 +191,14 @@ def test_broadcasting_and_xarray():
     assert th.greenwood(5.0, 1.0, SIGMA0) == 1.0  # elastic: no enhancement
 
 
+def test_dask_backed_dataarray_stays_lazy():
+    pytest.importorskip("dask")
+    V = xr.DataArray(np.logspace(-1, 2, 6), dims="V").chunk(3)
+    out = th.persson_brener(V, K, SIGMA0, 6.48)
+    assert out.chunks == ((3, 3),)
+    np.testing.assert_array_equal(out.values, th.persson_brener(V.values, K, SIGMA0, 6.48))
+
+
 @pytest.mark.parametrize("call,name", [
     (lambda: th.greenwood(-1.0, K, SIGMA0), "V"),
     (lambda: th.greenwood([1.0, np.nan], K, SIGMA0), "V"),
