@@ -42,7 +42,7 @@ from .validation import check_choice, check_real
 #: |X| beyond which G(X) = g(x) E* (x = X b) is below 1e-16 of its scale
 X_FAR = 40.0
 _PIECE = 0.5        # length of each Chebyshev piece of the Q2 table, in X
-_ORDER = 28         # Chebyshev nodes per piece
+_ORDER = 18         # Chebyshev nodes per piece
 
 
 # ----------------------------------------------------------------------------- foundations
@@ -161,14 +161,20 @@ class KernelTable:
     def G2(self, X):
         """Second antiderivative of G (even, G2(0) = G2'(0) = 0)."""
         X = np.asarray(X, dtype=float)
-        near = (2 / np.pi) * (_p2(X) + self._cheb(self._c2, X))
-        return np.where(np.abs(X) < X_FAR, near, self.alpha * np.abs(X) - self.beta)
+        out = self.alpha * np.abs(X) - self.beta
+        near = np.abs(X) < X_FAR
+        Xn = X[near]
+        out[near] = (2 / np.pi) * (_p2(Xn) + self._cheb(self._c2, Xn))
+        return out
 
     def G1(self, X):
         """First antiderivative of G (odd)."""
         X = np.asarray(X, dtype=float)
-        near = (2 / np.pi) * (_p1(X) + np.sign(X) * self._cheb(self._c1, X))
-        return np.where(np.abs(X) < X_FAR, near, self.alpha * np.sign(X))
+        out = self.alpha * np.sign(X)
+        near = np.abs(X) < X_FAR
+        Xn = X[near]
+        out[near] = (2 / np.pi) * (_p1(Xn) + np.sign(Xn) * self._cheb(self._c1, Xn))
+        return out
 
     def G(self, X):
         """The point-load kernel G(X) = E* g(x), X = x/b (log-singular at 0)."""
@@ -236,10 +242,19 @@ def uniform_mesh(M: int, edges: str = "full") -> Mesh:
     return Mesh(x, left, right, f"uniform-{edges}")
 
 
+#: largest element of a graded mesh, in units of a, at the edge and at the centre
+MAX_EDGE_A = 0.0025
+MAX_CENTER_A = 0.02
+
+
 def graded_mesh(a_a0: float, edge_a0: float, center_a0: float, fine_fraction: float) -> Mesh:
     """Elements of edge_a0 a0 over the outer fine_fraction of the punch, growing linearly
-    to center_a0 a0 at the centre; half hats at the edges (lengths in units of a0)."""
-    he, hc = edge_a0 / a_a0, center_a0 / a_a0
+    to center_a0 a0 at the centre; half hats at the edges (lengths in units of a0).
+
+    On small punches the sizes are also capped in units of a (MAX_EDGE_A, MAX_CENTER_A),
+    so that the punch itself stays resolved."""
+    he = min(edge_a0 / a_a0, MAX_EDGE_A)
+    hc = max(min(center_a0 / a_a0, MAX_CENTER_A), he)
     n_fine = max(1, int(math.ceil(fine_fraction / he)))
     he = fine_fraction / n_fine
     x0 = 1.0 - fine_fraction
@@ -258,23 +273,27 @@ def graded_mesh(a_a0: float, edge_a0: float, center_a0: float, fine_fraction: fl
 
 
 # ----------------------------------------------------------------------------- matrices
-def influence_matrix(mesh: Mesh, B: float, foundation: Foundation) -> np.ndarray:
-    """D[m, n]: deflection E* v(x_m)/(a p_n) at node m due to the unit hat of node n
-    (collocation), for a layer of thickness B = b/a."""
+def influence_matrix(mesh: Mesh, B: float, foundation: Foundation, at=None) -> np.ndarray:
+    """D[m, n]: deflection E* v(x_m)/(a p_n) at x_m (the nodes, or the points ``at``) due
+    to the unit hat of node n (collocation, eq. vm2), for a layer of thickness B = b/a.
+
+    The hat integral is the second divided difference of F2(u) = B^2 G2(u/B); a half hat
+    (edge) also needs F1(u) = B G1(u/B), from its jump.
+    """
     tab = kernel_table(foundation)
     x, l, r = mesh.x, mesh.left, mesh.right
+    xe = x if at is None else np.asarray(at, dtype=float)
     hl, hr = x - l, r - x
     F2 = lambda u: B * B * tab.G2(u / B)   # noqa: E731  second antiderivative in x/a
     F1 = lambda u: B * tab.G1(u / B)       # noqa: E731
-    dx = x[:, None] - x[None, :]
-    D = np.zeros((mesh.n, mesh.n))
+    dx = xe[:, None] - x[None, :]
     full = (hl > 0) & (hr > 0)
     with np.errstate(divide="ignore", invalid="ignore"):
         il, ir = np.where(hl > 0, 1 / hl, 0.0), np.where(hr > 0, 1 / hr, 0.0)
     f2c = F2(dx)
-    f2l = F2(x[:, None] - l[None, :])
-    f2r = F2(x[:, None] - r[None, :])
-    D += np.where(full, f2l * il - f2c * (il + ir) + f2r * ir, 0.0)
+    f2l = F2(xe[:, None] - l[None, :])
+    f2r = F2(xe[:, None] - r[None, :])
+    D = np.where(full, f2l * il - f2c * (il + ir) + f2r * ir, 0.0)
     lh = (hl == 0) & (hr > 0)          # half hat on [x, r]: F1(u_c) + (F2(u_r) - F2(u_c))/hr
     rh = (hr == 0) & (hl > 0)          # half hat on [l, x]: -F1(u_c) + (F2(u_l) - F2(u_c))/hl
     if lh.any() or rh.any():
@@ -284,6 +303,35 @@ def influence_matrix(mesh: Mesh, B: float, foundation: Foundation) -> np.ndarray
     return D
 
 
+def basis_values(mesh: Mesh, at) -> np.ndarray:
+    """N[q, n]: the hat of node n at the points ``at``."""
+    at = np.asarray(at, dtype=float)[:, None]
+    x, l, r = mesh.x[None, :], mesh.left[None, :], mesh.right[None, :]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        up = np.where((at >= l) & (at <= x) & (x > l), (at - l) / (x - l), 0.0)
+        down = np.where((at > x) & (at <= r) & (r > x), (r - at) / (r - x), 0.0)
+    return up + down
+
+
+def galerkin_matrix(mesh: Mesh, B: float, foundation: Foundation, order: int = 5,
+                    rows=None) -> np.ndarray:
+    """K[m, n] = int N_m(x) v_n(x) dx / a: the symmetric (Galerkin) compliance, by Gauss
+    quadrature of the collocation deflections over the elements of the mesh.
+
+    ``rows``: the nodes m wanted (default all); only their elements are integrated."""
+    rows = np.arange(mesh.n) if rows is None else np.asarray(rows)
+    lo, hi = mesh.left[rows].min(), mesh.right[rows].max()
+    pts = np.unique(np.concatenate([mesh.left, mesh.x, mesh.right]))
+    pts = pts[(pts >= lo) & (pts <= hi)]
+    g, w = np.polynomial.legendre.leggauss(order)
+    h = np.diff(pts)
+    xq = (pts[:-1, None] + 0.5 * h[:, None] * (g[None, :] + 1)).ravel()
+    wq = (0.5 * h[:, None] * w[None, :]).ravel()
+    V = influence_matrix(mesh, B, foundation, at=xq)
+    N = basis_values(mesh, xq)[:, rows]
+    return (N * wq[:, None]).T @ V
+
+
 class LayerCompliance:
     """The symmetric, x -> -x folded compliance of a layer on a mesh.
 
@@ -291,19 +339,25 @@ class LayerCompliance:
     nodal deflections (E* v/(a sigma0)); ``w`` are the folded quadrature weights
     (sigma_mean = w @ sigma / 2) and ``K = w[:, None] * D`` is symmetric positive
     definite, so that  Pi = 1/(2 S c) e.W K^-1 W.e + sum w phi(H)  is the energy of a
-    step (solver.py).  The symmetric part of W D_collocation is used: on the paper's
-    uniform mesh it is exact, on a graded mesh it differs by O(grading) (``asymmetry``).
+    step (solver.py).  On the paper's mesh (uniform, full triangles) W D of the
+    collocation scheme is symmetric and is used as it is; on any other mesh K is the
+    Galerkin matrix (:func:`galerkin_matrix`) with lumped weights, D = W^-1 K.
+    ``asymmetry`` is the relative antisymmetric part of what was symmetrised.
     """
 
     def __init__(self, mesh: Mesh, B: float, foundation: Foundation):
         self.mesh, self.B, self.foundation = mesh, B, foundation
-        Dfull = influence_matrix(mesh, B, foundation)
         half, mir = mesh.half, mesh.mirror
-        Dh = Dfull[np.ix_(half, half)].copy()
         offc = mesh.x[half] > 1e-14
-        Dh[:, offc] += Dfull[np.ix_(half, mir[half][offc])]
         wh = mesh.weights[half] * np.where(offc, 2.0, 1.0)
-        Kh = wh[:, None] * Dh
+        if mesh.kind == "uniform-full":
+            Krows = (mesh.weights[:, None] * self.full_D)[half]
+        else:
+            Krows = galerkin_matrix(mesh, B, foundation, rows=half)
+        # fold x -> -x: rows of the x >= 0 nodes, columns summed with their mirrors
+        Kh = Krows[:, half].copy()
+        Kh[:, offc] += Krows[:, mir[half][offc]]
+        Kh[offc, :] *= 2.0
         self.asymmetry = float(np.abs(Kh - Kh.T).max() / np.abs(Kh).max())
         Kh = 0.5 * (Kh + Kh.T)
         self.x = mesh.x[half]
@@ -313,7 +367,11 @@ class LayerCompliance:
         # W K^-1 W, the stiffness in gap units (per unit S c): Hessian of the elastic energy
         self.stiffness = wh[:, None] * np.linalg.solve(Kh, np.diag(wh))
         self.stiffness = 0.5 * (self.stiffness + self.stiffness.T)
-        self.full_D = Dfull
+
+    @functools.cached_property
+    def full_D(self) -> np.ndarray:
+        """The collocation matrix of the whole (unfolded) mesh."""
+        return influence_matrix(self.mesh, self.B, self.foundation)
 
     @property
     def n(self) -> int:
