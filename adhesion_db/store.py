@@ -811,16 +811,87 @@ def _journal_files(path):
     return sorted(glob.glob(os.path.join(d, "*.nc")))
 
 
+JOURNAL_ATTR = "adhesion_db_journal_entry"
+
+
+def write_run_file(path, rec: RunRecord, meta: StoreMeta):
+    """One run as a small netCDF file (a journal entry): its variables with their
+    attributes, and the rest of the record and the store identity as one JSON attribute."""
+    import netCDF4
+    nc = netCDF4.Dataset(path, "w", format="NETCDF4")
+    try:
+        for d, n in rec.lengths().items():
+            nc.createDimension(d, n)
+        for name, (dims, vals) in rec.data.items():
+            typ = _nc_type(vals)
+            v = nc.createVariable(name, typ, dims)
+            if rec.var_attrs.get(name):
+                v.setncatts(rec.var_attrs[name])
+            if typ is str:
+                vals = np.asarray(vals, dtype=object)
+            v[...] = vals
+        ident = {k: getattr(meta, k) for k in ("k", "Sigma0", "foundation", "nu", "numerics",
+                                               "numerics_fingerprint", "solver_version",
+                                               "fields")}
+        body = {"b_a0": rec.b_a0, "a_a0": rec.a_a0, "rate": rec.rate,
+                "protocol": rec.protocol.to_attrs(), "info": rec.info, "globals": rec.globals,
+                "extra": rec.extra, "coords": list(rec.coords), "store": ident}
+        nc.setncattr(JOURNAL_ATTR, 1)
+        nc.setncattr("record", json.dumps(body, allow_nan=True))
+    finally:
+        nc.close()
+
+
+def read_run_file(path):
+    """Inverse of :func:`write_run_file` -> (StoreMeta of the store it was made for, record)."""
+    import netCDF4
+    try:
+        nc = netCDF4.Dataset(path, "r")
+    except OSError as e:
+        raise StoreError(f"{path}: not a readable netCDF4 file: {e}") from None
+    try:
+        nc.set_auto_maskandscale(False)
+        if JOURNAL_ATTR not in nc.ncattrs():
+            raise StoreError(f"{path}: not an adhesion_db journal entry")
+        body = json.loads(nc.getncattr("record"))
+        p = body["protocol"]
+        proto = Trapezoid.from_values(p["protocol"], p["delta0"], p["delta_load"],
+                                      p["rate_load"], p["dwell"])
+        data, var_attrs = {}, {}
+        for name, v in nc.variables.items():
+            vals = np.array(v[...])
+            if v.dtype is str:
+                vals = vals.astype(str)
+            data[name] = (tuple(v.dimensions), vals)
+            var_attrs[name] = {a: v.getncattr(a) for a in v.ncattrs()}
+        rec = RunRecord(float(body["b_a0"]), float(body["a_a0"]), float(body["rate"]), proto,
+                        body["info"], data, var_attrs, tuple(body["coords"]), body["extra"],
+                        body["globals"])
+        st = body["store"]
+        meta = StoreMeta(**{k: st[k] for k in ("k", "Sigma0", "foundation", "numerics",
+                                               "numerics_fingerprint", "solver_version",
+                                               "fields")}, nu=float(st["nu"]))
+        return meta, rec
+    except StoreError:
+        raise
+    except (OSError, RuntimeError, KeyError, TypeError, ValueError) as e:
+        raise StoreError(f"{path}: unreadable journal entry: {type(e).__name__}: {e}") from None
+    finally:
+        nc.close()
+
+
 def read_journal(path):
-    """[(file, meta, grid, records, var_specs)] of the journal of ``path`` (files that vanish
-    while being read, merged by a concurrent writer, are skipped)."""
+    """[(file, meta, record)] of the journal of ``path`` (files that vanish while being
+    read, merged by a concurrent writer, are skipped)."""
     out = []
     for f in _journal_files(path):
         try:
-            out.append((f,) + read_file(f))
+            out.append((f,) + read_run_file(f))
         except FileNotFoundError:
             continue
         except StoreError as e:
+            if not os.path.exists(f):
+                continue
             # journal files are renamed into place complete, so this is not a torn write
             raise StoreError(f"journal entry {f} of store {path} is unreadable ({e}); "
                              f"move it away to go on") from None
@@ -877,13 +948,12 @@ class Store:
 
     def replay_journal(self, entries=None):
         """Merge the journal (or ``entries`` from :func:`read_journal`) into memory."""
-        for f, meta, _grid, records, specs in (read_journal(self.path) if entries is None else entries):
+        for f, meta, rec in (read_journal(self.path) if entries is None else entries):
             diff = self.meta.differences(meta)
             if diff:
                 raise StoreError(f"journal entry {f} of store {self.path} was made with other "
                                  f"settings: " + "; ".join(diff) + "; move it away to go on")
-            for r in records.values():
-                self.add_run(r, _specs=specs)
+            self.add_run(rec)
             if f not in self.journaled:
                 self.journaled.append(f)
 
@@ -920,7 +990,7 @@ class Store:
             raise StoreError(f"run {rec.key} does not belong in store {self.path}: "
                              + "; ".join(bad))
 
-    def add_run(self, rec: RunRecord, _specs=None):
+    def add_run(self, rec: RunRecord):
         """Put a finished run in memory (grid extended if needed); call :meth:`flush` later."""
         self.check_run(rec)
         if not self.meta.material and rec.globals.get("material"):
@@ -935,8 +1005,6 @@ class Store:
         rec.rate = self.grid.snap("rate", rec.rate)
         for name, (dims, vals) in rec.data.items():
             typ = _nc_type(vals)
-            if _specs is not None and name in _specs:
-                typ = _specs[name][1]
             spec = self.var_specs.get(name)
             if spec is None:
                 self.var_specs[name] = (dims, typ, dict(rec.var_attrs.get(name, {})))
@@ -949,17 +1017,15 @@ class Store:
 
     # ---- writing
     def journal(self, rec: RunRecord):
-        """Make a finished run durable at once: one small store file in the journal."""
+        """Make a finished run durable at once: one small file in the journal."""
         t0 = time.perf_counter()
         d = journal_dir(self.path)
         os.makedirs(d, exist_ok=True)
         name = hashlib.sha1(repr(rec.key).encode()).hexdigest()[:20] + ".nc"
         final = os.path.join(d, name)
         tmp = final + f".tmp-{os.getpid()}"
-        g = Grid([rec.b_a0], [rec.a_a0], [rec.rate], [rec.protocol])
-        specs = {n: self.var_specs[n] for n in rec.data}
         try:
-            write_file(tmp, self.meta, g, {rec.key: rec}, specs)
+            write_run_file(tmp, rec, self.meta)
             _fsync_path(tmp)
             os.replace(tmp, final)
         except BaseException:

@@ -233,6 +233,7 @@ def _kill_and_resume(tmp_path, sched, cost, kills, flush_interval, in_flight):
     script = _script(tmp_path, "kill_me.py", KILL_SCRIPT)
     args = [PY, str(script), str(store), str(log), sched, str(cost), str(flush_interval)]
     protected = set()
+    marks = []          # (log length, runs stored) at each kill
     for n_logged in kills:
         p = subprocess.Popen(args, start_new_session=True, stdout=subprocess.DEVNULL,
                              stderr=subprocess.PIPE)
@@ -249,8 +250,9 @@ def _kill_and_resume(tmp_path, sched, cost, kills, flush_interval, in_flight):
         assert protected <= now                              # nothing stored is ever lost
         protected = now
         # every finished run is in the store, except those in flight at the kill
-        finished = set(_log_keys(log))
-        assert len(finished - now) <= in_flight, (finished - now)
+        finished = _log_keys(log)
+        assert len(set(finished) - now) <= in_flight, (set(finished) - now)
+        marks.append((len(finished), now))
     p = subprocess.run(args, capture_output=True, timeout=300)
     assert p.returncode == 0, p.stderr.decode()[-3000:]
     ds = S.open_store(store)
@@ -258,7 +260,9 @@ def _kill_and_resume(tmp_path, sched, cost, kills, flush_interval, in_flight):
     counts = collections.Counter(_log_keys(log))
     assert set(counts) == _present(store)
     # runs stored before a kill were never computed again; only runs in flight were
-    assert all(counts[k] == 1 for k in protected)
+    logged = _log_keys(log)
+    for n, stored in marks:
+        assert not stored & set(logged[n:]), stored & set(logged[n:])
     assert sum(c - 1 for c in counts.values()) <= in_flight * len(kills)
     assert not os.path.exists(S.journal_dir(store))
     xr.open_dataset(store).close()
