@@ -44,7 +44,7 @@ DEFAULT_RUNNER = "adhesion_db.solver:simulate"
 BLAS_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
 #: allowed ranges of the grid values (the solver may be stricter)
-RANGES = {"a_a0": (0.0, 1e5), "b_a0": (0.0, 1e7), "rate": (0.0, 1e9)}
+RANGES = {"a_a0": (0.0, 1e4), "b_a0": (0.0, 1e6), "rate": (0.0, 1e8)}
 
 
 # --------------------------------------------------------------------------------------
@@ -275,7 +275,7 @@ def sweep(store, a_a0, b_a0, rate, protocol=("T2",), k=0.1, Sigma0=0.05,
     Sigma0 = check_real("Sigma0", Sigma0, 0.0, 1.0, lo_open=True)
     check_choice("foundation", foundation, ("frictionless", "bonded"))
     if nu is not None:
-        nu = check_real("nu", nu, -1.0, 0.5, lo_open=True)
+        nu = check_real("nu", nu, 0.0, 0.5, hi_open=True)
     if isinstance(fields, str):
         fields = (fields,)
     fields = tuple(fields or ())
