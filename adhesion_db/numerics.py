@@ -37,6 +37,7 @@ class Numerics:
     max_steps: int = 20000
     H_stop: float = 20.0
     stop_when_detached: bool = True
+    stop_below: float = 0.0
 
     def __post_init__(self):
         check_choice("mesh", self.mesh, ("graded", "uniform"))
@@ -54,6 +55,7 @@ class Numerics:
         check_real("tol", self.tol, 1e-14, 1e-3)
         check_int("max_steps", self.max_steps, 10, 10_000_000)
         check_real("H_stop", self.H_stop, 2.0, 1e6)
+        check_real("stop_below", self.stop_below, 0.0, 1.0, hi_open=True)
 
     @classmethod
     def resolve(cls, M=None, mesh=None, **kw) -> "Numerics":

@@ -318,13 +318,21 @@ class Run:
         if not ok:
             return
         self.snapshots.setdefault("unload", (t, H.copy())) if "unload" in self.fields else None
-        H_stop = self.numerics.H_stop
-        stop = (lambda Hs: float(Hs.min()) >= H_stop) if self.numerics.stop_when_detached else None
+        H_stop, below = self.numerics.H_stop, self.numerics.stop_below
+        sm = self.records["sigma_mean"]
+
+        def stop(Hs):
+            return float(Hs.min()) >= H_stop or (
+                below > 0 and self.best[0] > 0 and sm[-1] < below * self.best[0])
+        if not self.numerics.stop_when_detached:
+            stop = None
         t_end = math.inf if stop is not None else p.t_unload + (p.delta_load + H_stop) / self.rate
         H, sig, u, t, ok = self.march(H, sig, u, t, t_end, delta_of_t, self.rate, UNLOADING,
                                       stop=stop)
         if ok:
-            self.status = "detached" if float(H.min()) >= H_stop else "not detached: stopped"
+            self.status = "detached" if float(H.min()) >= H_stop else (
+                f"not detached: stopped after pull-off (sigma_mean < {below:g} x peak)"
+                if below > 0 else "not detached: stopped")
         if "end" in self.fields:
             self.snapshots["end"] = (t, H.copy())
         if "pulloff" in self.fields and self.best[1] is not None:
