@@ -19,9 +19,11 @@ Definitions (all dimensionless as in the paper's section 5):
 * delta_P: the last crossing of sigma_mean from <= 0 to > 0 during unloading before
   pull-off, linearly interpolated in delta (Fig. 4b, "delta_{P=0}").
 * uniform (cohesive) detachment: the crack advanced by less than ``uniform_tol`` (1e-3 a)
-  before pull-off, i.e. a_c_po >= 0.999 for a crack starting at the edge.  Then V_c is
-  undefined: NaN, and ``uniform_detachment`` = 1.
-* V_c (eq. V_c = -da_c/dt), in h0/tau, and its uncertainty: see :func:`_pulloff_core`.
+  before pull-off, i.e. a_c_po >= 0.999 for a crack starting at the edge, or it shows at
+  the pull-off sample only (no crack growth before pull-off was resolved: a thin layer's
+  edge gap may pass 3^(1/6) h0 a moment before the rest).  Then V_c is undefined: NaN,
+  and ``uniform_detachment`` = 1.
+* V_c (eq. V_c = -da_c/dt), in h0/tau, and its uncertainty: see :func:`_crack_speed`.
 * w_sep: see :func:`_lj_tail` and :func:`pulloff`.
 """
 from __future__ import annotations
@@ -39,10 +41,8 @@ from .validation import check_choice, check_real
 RUN_VARS = ("t", "delta", "sigma_mean", "a_c", "stage")
 #: crack advance (in units of a) below which detachment counts as uniform
 UNIFORM_TOL = 1e-3
-#: crack advance (in units of a0) of the window of the V_c fit (the second window is twice it)
-WINDOW_A0 = 2.0
-#: ... but the window spans at least this many of the largest single-step jumps of a_c
-MIN_JUMPS = 4.0
+#: candidate V_c windows: these fractions of the crack advance before pull-off
+WINDOW_FRACTIONS = 2.0 ** -np.arange(6)
 
 _OUTPUTS = {  # name: (units, long_name)
     "sigma_po": ("1", "pull-off stress P_po/(2 a L sigma0): max sigma_mean during unloading"),
@@ -55,6 +55,7 @@ _OUTPUTS = {  # name: (units, long_name)
     "V_c": ("1", "crack speed V_c tau/h0 = -(da_c/dt) tau/h0 at pull-off"),
     "V_c_err": ("1", "uncertainty of V_c tau/h0 (fit standard error and window spread)"),
     "V_c_fit": ("1", "degree of the local polynomial fit of a_c(t) giving V_c (1 or 2)"),
+    "V_c_window": ("1", "crack advance (units of a) spanned by the window of the V_c fit"),
     "dgamma_eff": ("1", "effective surface energy Delta gamma_eff/Delta gamma0, eq. dgeff "
                         "with (a/a_c)^2"),
     "w_sep": ("1", "work of separation w_sep/(2 a L Delta gamma0) = (1/alpha_LJ) "
@@ -111,15 +112,60 @@ def _poly_fit(t, y, win, t0, degree):
     return np.where(ok, c[..., 1] / span, np.nan), np.where(ok, se, np.nan)
 
 
-def _crack_window(a_c, before, a_c_po, a_c_start, ell, ipo, n_min):
+def _crack_window(a_c, before, a_c_po, a_c_start, ell, iac, n_min):
     """The V_c fit window: the samples up to pull-off (``before``) covering the last ``ell``
     (units of a) of crack advance, and at least ``n_min`` samples, but none before the last
     sample at a_c_start (the crack start: the uncracked plateau would bend the fit)."""
     j = np.arange(a_c.shape[-1])
     last = lambda m: np.max(np.where(before & m, j, -1), axis=-1)  # noqa: E731
     j_adv = last(a_c >= np.minimum(a_c_po + ell, a_c_start)[..., None])
-    j0 = np.maximum(np.minimum(j_adv, ipo - n_min + 1), last(a_c >= a_c_start[..., None]))
+    j0 = np.maximum(np.minimum(j_adv, iac - n_min + 1), last(a_c >= a_c_start[..., None]))
     return before & (j >= j0[..., None])
+
+
+def _crack_speed(t, a_c, before, a_c_po, a_c_start, iac, degree):
+    """d(a_c/a)/d(t/tau) at the last sample ``iac`` of ``before``, its uncertainty, the
+    degree and the crack advance (units of a) of the fit chosen (eq. V_c = -da_c/dt).
+
+    The crack front of a BEM run advances in node-sized jumps (lattice trapping) and, in
+    viscoelastic runs, accelerates several-fold over the last few per cent of its growth,
+    so a two-point difference is noise and a wide window lags.  Candidates: least-squares
+    lines and parabolas of a_c(t) (:func:`_poly_fit`, slope taken at t[iac]) over the last
+    f of the crack advance before pull-off, f = 1, 1/2, ... 1/32 (``WINDOW_FRACTIONS``; at
+    least 2 p + 1 samples, p = degree + 1, and none before the crack start).  The error of
+    a candidate is sqrt(se^2 + d^2), se its standard error, d the largest difference of
+    its slope from those of the same degree on the windows twice and half as long: the
+    window dependence, which measures the lag of a fit that cannot follow the
+    acceleration, and the staircase noise of a window too short.  The candidate of least
+    error is kept (lines win on staircases, short parabolas on smooth accelerating
+    fronts); ``degree`` 1 or 2 restricts the choice.  The time sampling must resolve the
+    node jumps: at about one sample per jump a staircase is indistinguishable from a line.
+    """
+    best = np.full((4,) + a_c_po.shape, np.nan)  # slope, error, degree, window advance
+    adv = a_c_start - a_c_po
+    t_ac = _take(t, iac)
+    # only the crack growth matters: crop the time axis to its union over the runs
+    j = np.arange(t.shape[-1])
+    j_start = np.max(np.where(before & (a_c >= a_c_start[..., None]), j, -1), axis=-1)
+    if not (j_start >= 0).any():
+        return best
+    lo, hi = int(np.min(j_start[j_start >= 0])), int(np.max(iac)) + 1
+    t, a_c, before = (x[..., lo:hi] for x in (t, a_c, before))
+    iac = np.maximum(iac - lo, 0)
+    for deg in (1, 2) if degree is None else (degree,):
+        fits = []
+        for f in WINDOW_FRACTIONS:
+            w = _crack_window(a_c, before, a_c_po, a_c_start, f * adv, iac, 2 * deg + 1)
+            fits.append(_poly_fit(t, a_c, w, t_ac, deg)
+                        + (_sum(w), np.max(np.where(w, a_c, -np.inf), axis=-1) - a_c_po))
+        for i, (s1, se1, n1, ell) in enumerate(fits):
+            d = np.zeros_like(s1)
+            for s2, _, n2, _ in fits[max(i - 1, 0):i] + fits[i + 1:i + 2]:
+                d = np.where(n2 != n1, np.maximum(d, np.abs(s1 - s2)), d)
+            err = np.hypot(se1, d)
+            better = (err < best[1]) | (np.isnan(best[1]) & ~np.isnan(err))
+            best = np.where(better, np.stack([s1, err, np.full_like(s1, deg), ell]), best)
+    return best
 
 
 def _lj_tail(sigma_end):
@@ -143,26 +189,17 @@ def _lj_tail(sigma_end):
     return np.where(sigma_end >= 1.0, np.nan, tail)
 
 
-def _pulloff_core(t, delta, sigma, a_c, stage, ell, uniform_tol, min_jumps, degree):
+def _pulloff_core(t, delta, sigma, a_c, stage, uniform_tol, degree):
     """The pull-off quantities of runs along the last axis (any leading shape, a gufunc).
 
-    Returns sigma_po, delta_po, delta_P, t_po, a_c_po, uniform, slope, slope_err (of
-    d(a_c/a)/d(t/tau) at pull-off), fit (its degree), work (int sigma d(-delta) from
-    delta_P to the last sample) and tail (:func:`_lj_tail`).
+    Returns sigma_po, delta_po, delta_P, t_po, a_c_po, uniform, slope, slope_err, fit,
+    window (:func:`_crack_speed`, slope = d(a_c/a)/d(t/tau) at pull-off), work
+    (int sigma d(-delta) from delta_P to the last sample) and tail (:func:`_lj_tail`).
 
-    V_c (eq. V_c = -da_c/dt).  The crack front of a BEM run advances in node-sized jumps
-    (lattice trapping) and accelerates towards pull-off, so a two-point difference is
-    noise and a wide window is biased.  Window 1 covers the last ``ell`` of crack advance
-    before pull-off (pull-off sample included; ``ell`` in units of a, raised to
-    ``min_jumps`` times the largest single-step drop of a_c before pull-off, at most half
-    the crack growth, and at least 2 p + 1 samples, p = degree + 1), window 2 twice that
-    (at most all the growth, at least 4 p + 2 samples).  On each a least-squares polynomial
-    of a_c in t (:func:`_poly_fit`) gives the slope at t_po: s1 with standard error se1,
-    and s2.  slope = s1, slope_err = sqrt(se1^2 + (s1 - s2)^2): |s1 - s2| measures how much
-    the answer depends on the window, i.e. the lag of a fit that cannot follow the
-    acceleration.  ``degree`` None fits lines and parabolas and keeps, run by run, the
-    one with the smaller slope_err (lines win on staircases, parabolas on smooth
-    accelerating fronts); 1 or 2 forces it.
+    a_c_po is a_c at the pull-off sample, or, where that is 0 (the maximum came just after
+    the last gap passed 3^(1/6) h0, typical of uniform detachment, or the final snap of the
+    crack fell in the step of the maximum), at the last sample before it with a_c > 0; the
+    crack speed is taken there.
     """
     with np.errstate(all="ignore"):
         j = np.arange(t.shape[-1])
@@ -170,26 +207,16 @@ def _pulloff_core(t, delta, sigma, a_c, stage, ell, uniform_tol, min_jumps, degr
         unl = valid & (stage == UNLOADING)
         has = unl.any(axis=-1)
         ipo = np.argmax(np.where(unl, sigma, -np.inf), axis=-1)
-        sigma_po, delta_po, t_po, a_c_po = (np.where(has, _take(x, ipo), np.nan)
-                                            for x in (sigma, delta, t, a_c))
-        before = unl & (j <= ipo[..., None])
+        sigma_po, delta_po, t_po = (np.where(has, _take(x, ipo), np.nan)
+                                    for x in (sigma, delta, t))
+        iac = np.max(np.where(unl & (a_c > 0) & (j <= ipo[..., None]), j, -1), axis=-1)
+        a_c_po = np.where(iac >= 0, _take(a_c, np.maximum(iac, 0)), np.nan)
+        before = unl & (j <= iac[..., None])
         a_c_start = np.max(np.where(before, a_c, -np.inf), axis=-1)
-        adv = a_c_start - a_c_po
-        uniform = adv <= uniform_tol
-        jump = np.max(np.where(before[..., 1:] & before[..., :-1],
-                               a_c[..., :-1] - a_c[..., 1:], 0.0), axis=-1)
-        ell = np.maximum(ell, min_jumps * jump)
-        best = np.full((3,) + has.shape, np.nan)  # slope, its error, degree
-        for deg in (1, 2) if degree is None else (degree,):
-            (s1, se1), (s2, _) = (
-                _poly_fit(t, a_c, _crack_window(a_c, before, a_c_po, a_c_start, w, ipo, m),
-                          t_po, deg)
-                for w, m in ((np.minimum(ell, adv / 2), 2 * deg + 1),
-                             (np.minimum(2 * ell, adv), 4 * deg + 2)))
-            err = np.hypot(se1, s1 - s2)
-            better = (err < best[1]) | (np.isnan(best[1]) & ~np.isnan(err))
-            best = np.where(better, np.stack([s1, err, np.full_like(s1, deg)]), best)
-        slope, slope_err, fit = np.where(uniform, np.nan, best)
+        cracked = _sum(before & (a_c < a_c_start[..., None]))
+        uniform = (a_c_start - a_c_po <= uniform_tol) | (cracked <= 1)
+        speed = _crack_speed(t, a_c, before, a_c_po, a_c_start, np.maximum(iac, 0), degree)
+        slope, slope_err, fit, window = np.where(uniform, np.nan, speed)
 
         # delta_P: last tensile crossing before pull-off (k: first tensile sample)
         k = j[1:]
@@ -207,8 +234,8 @@ def _pulloff_core(t, delta, sigma, a_c, stage, ell, uniform_tol, min_jumps, degr
         ilast = np.max(np.where(unl, j, 0), axis=-1)
         tail = np.where(has, _lj_tail(_take(sigma, ilast)), np.nan)
         uniform = np.where(has, uniform.astype(float), np.nan)
-    return (sigma_po, delta_po, delta_P, t_po, a_c_po, uniform, slope, slope_err, fit, work,
-            tail)
+    return (sigma_po, delta_po, delta_P, t_po, a_c_po, uniform, slope, slope_err, fit,
+            window, work, tail)
 
 
 def _param(ds, name):
@@ -225,21 +252,26 @@ def _param(ds, name):
 
 
 def _status(ds):
-    """(detached as float, status or None) from variables (sweep) or attributes (run)."""
+    """(detached as float, status or None) from variables (sweep) or attributes (run).
+
+    Without a ``detached`` flag it is read off ``status``: the string "detached", or the
+    CF flag of that name of an integer status (flag_values / flag_meanings)."""
     get = lambda n: ds[n] if n in ds.variables else ds.attrs.get(n)  # noqa: E731
     status, detached = get("status"), get("detached")
     if detached is None:
         if status is None:
             raise ValueError("pulloff: the dataset has neither 'detached' nor 'status' "
                              "(variable or attribute)")
-        detached = status == "detached"
+        flags = getattr(status, "attrs", {})
+        code = dict(zip(str(flags.get("flag_meanings", "")).split(),
+                        np.atleast_1d(flags.get("flag_values", [])))).get("detached", "detached")
+        detached = status == code
     if isinstance(detached, xr.DataArray):
         return detached.astype(float), status
     return float(detached), status
 
 
-def pulloff(ds, *, window_a0=WINDOW_A0, min_jumps=MIN_JUMPS, degree=None,
-            uniform_tol=UNIFORM_TOL, tail=True):
+def pulloff(ds, *, degree=None, uniform_tol=UNIFORM_TOL, tail=True):
     """Pull-off quantities of one run or of every run of a stored sweep (section 5).
 
     Parameters
@@ -249,15 +281,9 @@ def pulloff(ds, *, window_a0=WINDOW_A0, min_jumps=MIN_JUMPS, degree=None,
         b_a0, Sigma0, status/detached attributes) or a sweep (the same variables with
         leading run dims, NaN-padded along time; a_a0, b_a0 coordinates, Sigma0 an
         attribute, status/detached variables over the run dims).  numpy- or dask-backed.
-    window_a0 : float
-        crack advance, in units of a0, of the window of the V_c fit (default 2 a0: 8 relaxed
-        LJ process zones a0/4, 12 edge elements of the default graded mesh, 3 elements of
-        the paper's uniform M = 200 at a/a0 = 64.85); the second window is twice as long.
-    min_jumps : float
-        the window spans at least this many times the largest single-step drop of a_c
-        before pull-off (a node snap), whatever the mesh (default 4).
     degree : None, 1 or 2
-        local polynomial of the V_c fit; None (default): the better of both, run by run.
+        local polynomial of the V_c fit; None (default): the better of both, run by run
+        (:func:`_crack_speed`).
     uniform_tol : float
         crack advance (units of a) below which detachment counts as uniform (default 1e-3).
     tail : bool
@@ -266,12 +292,12 @@ def pulloff(ds, *, window_a0=WINDOW_A0, min_jumps=MIN_JUMPS, degree=None,
     Returns
     -------
     xarray.Dataset over the run dims (0-d for one run), lazy if ``ds`` is: sigma_po,
-    delta_po, delta_P, t_po, a_c_po, uniform_detachment, V_c, V_c_err, V_c_fit,
+    delta_po, delta_P, t_po, a_c_po, uniform_detachment, V_c, V_c_err, V_c_fit, V_c_window,
     dgamma_eff, w_sep, w_sep_paper, w_sep_tail, detached and (if present) status; units and
     long_name on each.
 
     * V_c = -(d(a_c/a)/d(t/tau)) a/h0, a/h0 = (a/a0) 9 sqrt3 pi/(32 Sigma0) (eq. a0); NaN
-      for uniform detachment.  Estimator and V_c_err: :func:`_pulloff_core`.
+      for uniform detachment.  Estimator and V_c_err: :func:`_crack_speed`.
     * dgamma_eff: eq. dgeff, sigma_po^2 Sigma0 b_hat/(2 alpha_LJ) (a/a_c_po)^2 with
       b_hat = (b/a0) a0/h0, which equals (pi/4)(b/a0) sigma_po^2 (a/a_c_po)^2 for any Sigma0.
     * w_sep: eq. dgeff2 normalised by 2aL Delta gamma0 = 2aL alpha_LJ sigma0 h0, i.e.
@@ -290,8 +316,6 @@ def pulloff(ds, *, window_a0=WINDOW_A0, min_jumps=MIN_JUMPS, degree=None,
                          "(docs/run_layout.md)")
     if "time" not in ds["t"].dims:
         raise ValueError(f"pulloff: variable 't' has no 'time' dimension (dims {ds['t'].dims})")
-    window_a0 = check_real("window_a0", window_a0, 0.0, None, lo_open=True)
-    min_jumps = check_real("min_jumps", min_jumps, 0.0, None)
     check_choice("degree", degree, (None, 1, 2))
     uniform_tol = check_real("uniform_tol", uniform_tol, 0.0, 1.0, lo_open=True, hi_open=True)
     a_a0, b_a0, Sigma0 = (_param(ds, n) for n in ("a_a0", "b_a0", "Sigma0"))
@@ -301,11 +325,11 @@ def pulloff(ds, *, window_a0=WINDOW_A0, min_jumps=MIN_JUMPS, degree=None,
     if run.chunks:
         run = run.chunk({"time": -1})
     names = ("sigma_po", "delta_po", "delta_P", "t_po", "a_c_po", "uniform_detachment",
-             "slope", "slope_err", "V_c_fit", "work", "tail")
+             "slope", "slope_err", "V_c_fit", "V_c_window", "work", "tail")
     res = xr.apply_ufunc(
-        _pulloff_core, *(run[v] for v in RUN_VARS), window_a0 / a_a0,
-        kwargs={"uniform_tol": uniform_tol, "min_jumps": min_jumps, "degree": degree},
-        input_core_dims=[["time"]] * len(RUN_VARS) + [[]],
+        _pulloff_core, *(run[v] for v in RUN_VARS),
+        kwargs={"uniform_tol": uniform_tol, "degree": degree},
+        input_core_dims=[["time"]] * len(RUN_VARS),
         output_core_dims=[[]] * len(names), dask="parallelized",
         output_dtypes=[float] * len(names))
     r = dict(zip(names, res))
@@ -317,7 +341,7 @@ def pulloff(ds, *, window_a0=WINDOW_A0, min_jumps=MIN_JUMPS, degree=None,
     w_tail = r["tail"] if tail else xr.zeros_like(r["tail"])
     w_paper = xr.where(detached == 1, r["work"] + w_tail, np.nan)
     out = {k: r[k] for k in ("sigma_po", "delta_po", "delta_P", "t_po", "a_c_po",
-                             "uniform_detachment", "V_c_fit")}
+                             "uniform_detachment", "V_c_fit", "V_c_window")}
     out.update(
         V_c=-r["slope"] * a_h0,
         V_c_err=r["slope_err"] * a_h0,
@@ -337,9 +361,8 @@ def pulloff(ds, *, window_a0=WINDOW_A0, min_jumps=MIN_JUMPS, degree=None,
     po["uniform_detachment"].attrs.update(flag_values=np.array([0, 1], "i1"),
                                           flag_meanings="crack uniform")
     po = po.assign_coords({d: ds[d] for d in dims if d in ds.coords})
-    po.attrs = dict(ds.attrs, pulloff_window_a0=window_a0, pulloff_min_jumps=min_jumps,
-                    pulloff_uniform_tol=uniform_tol,
-                    pulloff_tail=int(bool(tail)))
+    po.attrs = dict(ds.attrs, pulloff_degree="auto" if degree is None else degree,
+                    pulloff_uniform_tol=uniform_tol, pulloff_tail=int(bool(tail)))
     return po
 
 
@@ -358,7 +381,7 @@ def synthetic_run(a_a0=64.85, b_a0=6.48, rate=10.0, *, k=0.1, Sigma0=0.05, proto
     delta_end)/2 with delta_end the delta where sigma returns to 0.
 
     law="lj": a rigid layer, sigma_mean = sigma_LJ(H)/sigma0 with H = 1 - delta (eq. LJ),
-    from H = 0.5 to H_stop in ``n`` equal steps, a_c = 1 until pull-off, then 0.  Known:
+    from H = 0.5 to H_stop in ``n`` equal steps, a_c = 1 while H <= 3^(1/6), then 0.  Known:
     sigma_po -> 1, delta_po -> 1 - 3^(1/6), delta_P = 0, w_sep = 1 (with the tail),
     uniform detachment.
 
@@ -369,7 +392,7 @@ def synthetic_run(a_a0=64.85, b_a0=6.48, rate=10.0, *, k=0.1, Sigma0=0.05, proto
         delta = 1.0 - H
         t = (delta[0] - delta) / rate
         sigma = 8.0 * ALPHA_LJ / 3.0 * (H**-3 - H**-9)
-        a_c = np.where(np.arange(n) <= np.argmax(sigma), 1.0, 0.0)
+        a_c = np.where(H <= H_PEAK, 1.0, 0.0)         # the definition of docs/run_layout.md
         true = {"sigma_po": 1.0, "delta_po": 1.0 - H_PEAK, "delta_P": 0.0, "w_sep": 1.0,
                 "V_c": math.nan, "uniform_detachment": 1}
     elif law == "triangle":

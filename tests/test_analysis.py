@@ -27,10 +27,13 @@ def test_triangle_known_answers():
         assert var.attrs.get("units") and var.attrs.get("long_name"), name
 
 
-def test_rigid_lj_law_gives_w_sep_one_and_uniform_detachment():
+@pytest.mark.parametrize("n", [20000, 20005])   # a_c at the sampled peak: 0 resp. 1
+def test_rigid_lj_law_gives_w_sep_one_and_uniform_detachment(n):
     """Rigid layer, sigma_mean = sigma_LJ(1 - delta) (eq. LJ) up to H_stop = 20: the integral
     of the law is Delta gamma0, so w_sep = 1; the tail beyond H = 20 is 4/(3 H^2) ~ 3.3e-3."""
-    run = synthetic_run(law="lj", n=20000, b_a0=3.0, H_stop=20.0)
+    run = synthetic_run(law="lj", n=n, b_a0=3.0, H_stop=20.0)
+    i = int(np.argmax(run.sigma_mean.values))
+    assert run.a_c.values[i] == (0.0 if n == 20000 else 1.0)
     po, cut = pulloff(run), pulloff(run, tail=False)
     assert float(po.w_sep) == pytest.approx(1.0, abs=2e-5)
     assert float(po.w_sep_tail) == pytest.approx(4.0 / (3.0 * 20.0**2), rel=1e-6)
@@ -39,13 +42,13 @@ def test_rigid_lj_law_gives_w_sep_one_and_uniform_detachment():
     assert float(po.delta_po) == pytest.approx(1.0 - H_PEAK, abs=1e-3)
     assert float(po.delta_P) == pytest.approx(0.0, abs=1e-4)
     assert float(po.uniform_detachment) == 1 and float(po.a_c_po) == 1.0
-    assert np.isnan(po.V_c) and np.isnan(po.V_c_err)
+    assert np.isnan(po.V_c) and np.isnan(po.V_c_err) and np.isnan(po.V_c_fit)
     # cohesive limit of eq. dgeff: sigma_po = 1, a_c = a -> (pi/4) b/a0 (eq. dgeff3)
     assert float(po.dgamma_eff) == pytest.approx(math.pi / 4 * 3.0, rel=1e-4)
 
 
 @pytest.mark.parametrize("a_a0", [10.0, 64.85, 300.0])
-@pytest.mark.parametrize("node", [0.002, 0.005, 0.02])
+@pytest.mark.parametrize("node", [0.004, 0.01, 0.02])   # >= 3 samples per jump
 @pytest.mark.parametrize("phase", [0.13, 0.71])
 def test_V_c_of_a_staircase_crack(a_a0, node, phase):
     """a_c = 1 - v t with node-sized jumps: V_c = v a/h0 within its uncertainty."""
@@ -60,7 +63,7 @@ def test_V_c_stated_uncertainty_covers_the_error_statistically():
     rng = np.random.default_rng(7)
     z = []
     for _ in range(60):
-        run = synthetic_run(a_a0=rng.uniform(10, 200), node=rng.uniform(0.001, 0.02),
+        run = synthetic_run(a_a0=rng.uniform(10, 200), node=rng.uniform(0.004, 0.02),
                             phase=rng.random(), n=int(rng.integers(300, 900)))
         po = pulloff(run)
         z.append(abs(float(po.V_c) - run.attrs["true_V_c"]) / float(po.V_c_err))
@@ -107,9 +110,14 @@ def test_not_detached_run_has_no_work_of_separation():
     po = pulloff(run)
     assert np.isnan(po.w_sep) and np.isnan(po.w_sep_paper)
     assert float(po.sigma_po) == pytest.approx(0.3) and float(po.detached) == 0
-    # detached derived from the status when the flag is absent
+    # detached derived from the status when the flag is absent: a string, or a CF flag
     del run.attrs["detached"]
     assert float(pulloff(run).detached) == 0
+    ds, _, _ = _sweep()
+    code = xr.where(ds.status == "detached", 1, 0).astype("i1")
+    code.attrs.update(flag_values=np.array([0, 1], "i1"), flag_meanings="missing detached")
+    po = pulloff(ds.drop_vars("detached").assign(status=code))
+    np.testing.assert_array_equal(po.detached.values, pulloff(ds).detached.values)
 
 
 def _sweep(**kw):
@@ -190,8 +198,10 @@ def test_bad_input_raises_naming_the_culprit():
         pulloff(bad)
     with pytest.raises(ValueError, match="time"):
         pulloff(run.rename(time="step"))
-    with pytest.raises(ValueError, match="window_a0"):
-        pulloff(run, window_a0=0.0)
+    with pytest.raises(ValueError, match="degree"):
+        pulloff(run, degree=3)
+    with pytest.raises(ValueError, match="uniform_tol"):
+        pulloff(run, uniform_tol=-1.0)
     ds, _, _ = _sweep()
     with pytest.raises(ValueError, match="Sigma0"):
         pulloff(ds.drop_attrs())
@@ -205,17 +215,33 @@ def _solver_simulate():
     return simulate
 
 
-@pytest.mark.skipif(_solver_simulate() is None,
-                    reason="adhesion_db.solver.simulate not yet available")
+needs_solver = pytest.mark.skipif(_solver_simulate() is None,
+                                  reason="adhesion_db.solver.simulate not yet available")
+
+
+@needs_solver
+def test_real_thin_elastic_layer_detaches_uniformly_with_w_sep_one():
+    """b << b0 (cohesive limit): uniform detachment at sigma_po ~ 1, w_sep ~ Delta gamma0
+    (DESIGN.md section 5), dgamma_eff ~ (pi/4) b/a0 (eq. dgeff3)."""
+    po = pulloff(_solver_simulate()(a_a0=10.0, b_a0=0.05, rate=10.0, k=1.0))
+    assert float(po.uniform_detachment) == 1 and np.isnan(po.V_c)
+    assert float(po.a_c_po) > 0.99
+    assert float(po.sigma_po) == pytest.approx(1.0, abs=0.01)
+    assert float(po.w_sep) == pytest.approx(1.0, abs=0.01)
+    assert float(po.dgamma_eff) == pytest.approx(math.pi / 4 * 0.05, rel=0.03)
+
+
+@needs_solver
 def test_real_short_run_is_physical():
-    """A real viscoelastic run: pull-off between the elastic limits, enhancement in [1, 1/k]."""
+    """A real viscoelastic run (b0inf < b < b1): pull-off between the elastic slow and fast
+    limits (eq. fastandslow), enhancement in [1, 1/k], a crack speed with a useful error."""
+    theory = pytest.importorskip("adhesion_db.theory")
     k = 0.5
-    run = _solver_simulate()(a_a0=10.0, b_a0=1.0, rate=10.0, k=k)
-    po = pulloff(run)
-    assert float(po.detached) == 1
-    # thin strip (eq. sl with eq. b0): sigma_po^2 = (4/pi) (a0/b) Dgamma/Dgamma0 <= 1
-    s_slow = min(1.0, math.sqrt(4.0 / (math.pi * 1.0)))
-    assert 0.8 * s_slow <= float(po.sigma_po) <= 1.05
-    assert 0.8 <= float(po.dgamma_eff) <= 1.1 / k
-    assert 0.0 < float(po.a_c_po) <= 1.0
-    assert 0.5 < float(po.w_sep) < 1.5 / k
+    po = pulloff(_solver_simulate()(a_a0=20.0, b_a0=4.0, rate=10.0, k=k))
+    slow, fast = theory.pulloff_bounds(4.0, 20.0, k)
+    assert float(po.detached) == 1 and float(po.uniform_detachment) == 0
+    assert slow < float(po.sigma_po) < fast
+    assert 1.0 < float(po.dgamma_eff) <= 1.0 / k
+    assert 0.5 < float(po.a_c_po) < 0.999
+    assert 0 < float(po.V_c_err) < 0.3 * float(po.V_c)
+    assert 1.0 < float(po.w_sep) < 1.0 / k
