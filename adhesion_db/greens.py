@@ -36,6 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.polynomial import chebyshev as C
+from scipy.interpolate import make_interp_spline
 
 from .validation import check_choice, check_real
 
@@ -43,6 +44,7 @@ from .validation import check_choice, check_real
 X_FAR = 40.0
 _PIECE = 0.5        # length of each Chebyshev piece of the Q2 table, in X
 _ORDER = 18         # Chebyshev nodes per piece
+_SPLINE_DX = 0.01   # grid of the quintic spline used for evaluation
 
 
 # ----------------------------------------------------------------------------- foundations
@@ -108,6 +110,31 @@ def _p0(X):
     return 0.5 * np.log1p(1.0 / (X * X))
 
 
+class _UniformPPoly:
+    """A spline on a uniform grid as local Taylor polynomials (one per grid interval),
+    evaluated with one gather per coefficient: several times faster than a general
+    spline evaluation."""
+
+    def __init__(self, spline, grid):
+        x = grid[:-1]
+        k = spline.k
+        fact = np.cumprod(np.concatenate([[1.0], np.arange(1, k + 1)]))
+        # highest power first (Horner)
+        self.c = np.array([spline.derivative(j)(x) / fact[j] if j else spline(x)
+                           for j in range(k, -1, -1)])
+        self.x0, self.h = grid[0], grid[1] - grid[0]
+        self.n = x.size
+
+    def __call__(self, X):
+        i = np.minimum((X - self.x0) * (1.0 / self.h), self.n - 1).astype(np.intp)
+        d = X - (self.x0 + i * self.h)
+        c = self.c
+        y = c[0][i]
+        for j in range(1, c.shape[0]):
+            y = y * d + c[j][i]
+        return y
+
+
 @functools.lru_cache(maxsize=16)
 def kernel_table(foundation: Foundation) -> "KernelTable":
     """The tabulated kernel of a foundation, computed once per process (~0.1 s)."""
@@ -119,7 +146,8 @@ class KernelTable:
 
     Q2 is computed by composite Gauss-Legendre quadrature in t on [0, 44] (the
     integrand decays like e^-t) at Chebyshev nodes of pieces of length 0.5 in X and
-    interpolated there; G1 and G use the derivatives of the same expansions.
+    interpolated there; for speed a quintic spline through that expansion on a grid of
+    0.01 is what is evaluated (G1 and G use its derivatives).
     """
 
     def __init__(self, foundation: Foundation):
@@ -143,6 +171,11 @@ class KernelTable:
         scale = 2.0 / _PIECE                                        # d/dX = scale d/ds
         self._c1 = np.array([np.append(C.chebder(c) * scale, 0.0) for c in self._c2])
         self._c0 = np.array([np.append(C.chebder(c, 2) * scale ** 2, [0.0, 0.0]) for c in self._c2])
+        # fast evaluation: a quintic spline through the expansion on a fine uniform grid
+        xg = np.linspace(0.0, X_FAR, int(X_FAR / _SPLINE_DX) + 1)
+        spl = make_interp_spline(xg, self._cheb(self._c2, xg), k=5)
+        self._q2, self._q1, self._q0 = (_UniformPPoly(spl.derivative(d) if d else spl, xg)
+                                        for d in (0, 1, 2))
         # linear far field of G2: alpha |X| - beta (continuity at X_FAR)
         xf = np.array([X_FAR * (1 - 1e-15)])
         self.beta = self.alpha * X_FAR - float((2 / np.pi) * (_p2(xf) + self._cheb(self._c2, xf))[0])
@@ -164,7 +197,7 @@ class KernelTable:
         out = self.alpha * np.abs(X) - self.beta
         near = np.abs(X) < X_FAR
         Xn = X[near]
-        out[near] = (2 / np.pi) * (_p2(Xn) + self._cheb(self._c2, Xn))
+        out[near] = (2 / np.pi) * (_p2(Xn) + self._q2(np.abs(Xn)))
         return out
 
     def G1(self, X):
@@ -173,14 +206,14 @@ class KernelTable:
         out = self.alpha * np.sign(X)
         near = np.abs(X) < X_FAR
         Xn = X[near]
-        out[near] = (2 / np.pi) * (_p1(Xn) + np.sign(Xn) * self._cheb(self._c1, Xn))
+        out[near] = (2 / np.pi) * (_p1(Xn) + np.sign(Xn) * self._q1(np.abs(Xn)))
         return out
 
     def G(self, X):
         """The point-load kernel G(X) = E* g(x), X = x/b (log-singular at 0)."""
         X = np.asarray(X, dtype=float)
         with np.errstate(divide="ignore"):
-            near = (2 / np.pi) * (_p0(X) + self._cheb(self._c0, X))
+            near = (2 / np.pi) * (_p0(X) + self._q0(np.minimum(np.abs(X), X_FAR)))
         return np.where(np.abs(X) < X_FAR, near, 0.0)
 
 
