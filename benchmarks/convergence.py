@@ -30,7 +30,9 @@ error of the default is sigma_po(default)/s* - 1.
 
 Raw results go to a JSON-lines file (one line per run); a rerun skips the runs already
 there, so the study can be interrupted and resumed, and ``--table-only`` just prints the
-tables from it.  Workers run BLAS single-threaded (OPENBLAS_NUM_THREADS=1) and
+tables from it.  The package is imported as usual; to pin one version while the package
+is being edited, run it from a ``git archive`` snapshot (PYTHONPATH=SNAPSHOT, from a
+directory that has no adhesion_db/ in it).  Workers run BLAS single-threaded (OPENBLAS_NUM_THREADS=1) and
 parallelise over runs (--jobs, at most 2 on this machine).
 """
 from __future__ import annotations
@@ -311,6 +313,22 @@ def report(names, res):
     return rows
 
 
+def provenance():
+    """Where adhesion_db is imported from, and its git commit (or a COMMIT file next to
+    it, for a snapshot made with ``git archive``)."""
+    import subprocess
+
+    import adhesion_db
+    root = os.path.dirname(os.path.dirname(os.path.abspath(adhesion_db.__file__)))
+    try:
+        commit = subprocess.run(["git", "-C", root, "describe", "--always", "--dirty"],
+                                capture_output=True, text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        f = os.path.join(root, "COMMIT")
+        commit = open(f).read().strip() if os.path.exists(f) else "unknown"
+    return f"adhesion_db {adhesion_db.__version__} from {root}, commit {commit}"
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help=f"only {', '.join(QUICK)}")
@@ -334,6 +352,7 @@ def main(argv=None):
           f"python {sys.version.split()[0]}, numpy {np.__version__}, "
           f"{time.strftime('%Y-%m-%d %H:%M')}")
     print(f"# default numerics: {json.dumps(DEF.to_dict(), sort_keys=True)}")
+    print(f"# package: {provenance()}")
     res = load(a.out) if a.table_only else run_all(names, a.out, a.jobs, not a.no_uniform)
     report(names, res)
 
