@@ -326,7 +326,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except (ValueError, FileNotFoundError) as e:
+    except (ValueError, OSError, RuntimeError) as e:   # bad input, unusable store, cluster
         print(f"adhesion-db {args.command}: error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

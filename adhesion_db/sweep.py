@@ -26,6 +26,7 @@ import dataclasses
 import hashlib
 import importlib
 import json
+import logging
 import math
 import os
 import sys
@@ -197,7 +198,7 @@ def _dask(tasks, runner, meta, scheduler, workers):
         n = 2 if workers is None else check_int("workers", workers, 1, 1024)
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                dashboard_address=None, env=dict(BLAS_ENV),
-                               silence_logs=50)
+                               silence_logs=logging.ERROR)
         client = Client(cluster)
     elif isinstance(scheduler, Client):
         client, own = scheduler, False
