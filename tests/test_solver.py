@@ -158,3 +158,19 @@ def test_inconsistent_trapezoid():
         Trapezoid(2.0, 1.0, 5.0, 0.0)
     with pytest.raises(ValueError, match="inconsistent"):
         Trapezoid(0.0, 1.0, "instant", 0.0)
+
+
+def test_bonded_layer_is_stiffer_by_zeta():
+    """Appendix I: a bonded thin layer behaves as a frictionless one of modulus zeta E*,
+    so its thin-strip pull-off is sqrt(zeta) higher (here within the a_c < a deviation)."""
+    nu = 0.3
+    zeta = (1 - nu) ** 2 / (1 - 2 * nu)
+    kw = dict(a_a0=20.0, b_a0=3.0, rate=1.0, k=1.0, stop_below=0.9)
+    ratio = spo_any(**kw, foundation="bonded", nu=nu) / spo_any(**kw)
+    assert abs(ratio / math.sqrt(zeta) - 1) < 0.03
+
+
+def spo_any(**kw):
+    ds = simulate(**kw)
+    assert ds.attrs["status"] == "detached" or ds.attrs["status"].startswith("not detached: stopped after")
+    return float(ds.sigma_mean.max())
