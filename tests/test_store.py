@@ -210,3 +210,22 @@ def test_status_codes():
     assert S.status_code("not detached: max_steps reached") == S.STATUS_NOT_DETACHED
     assert S.status_code("failed: no equilibrium") == S.STATUS_FAILED
     assert S.status_code("???") == S.STATUS_FAILED
+
+
+def test_second_sweep_waits_then_computes_only_missing(tmp_path, capfd):
+    import threading
+    path = tmp_path / "s.nc"
+    log = tmp_path / "log.jsonl"
+    runner = functools.partial(synthetic_run, log=str(log))
+    out = {}
+    lock = S.StoreLock(path).acquire()          # "another sweep" holds the store
+    t = threading.Thread(target=lambda: out.setdefault("ds", _serial(path, runner=runner)))
+    t.start()
+    t.join(0.5)
+    assert t.is_alive()                         # waiting, not failing
+    lock.release()
+    t.join(30)
+    assert (out["ds"].status == S.STATUS_DETACHED).all()
+    err = capfd.readouterr().err
+    assert f"locked by another sweep (pid {os.getpid()}" in err and "waiting" in err
+    assert len(log.read_text().splitlines()) == 8
