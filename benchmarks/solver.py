@@ -1,0 +1,267 @@
+"""Speed of simulate: the default numerics against the paper's method, at their error.
+
+    python benchmarks/solver.py [--ref convergence_results.jsonl] [--quick] [--cases ...]
+                                [--equal-error NAME,...] [--repeat 3] [--out FILE]
+
+Methods, on the cases of benchmarks/convergence.py:
+
+* ``default``  : simulate(...) without numerics arguments (graded mesh, adaptive steps);
+* ``paper``    : the paper's discretisation, uniform full-triangle mesh M = 200 with small
+  steps (max_ddelta = 0.005, max_dH = 0.0125; our Newton factorises the dense Hessian
+  afresh at every iteration, as the paper does);
+* ``paper M=…``: the same on finer uniform meshes (M = 400, 800, 1600), on the cases of
+  ``--equal-error``, to find the M at which the paper's method reaches the error of the
+  default (the speed-up at equal error).
+
+Each (case, method) runs in its own subprocess (BLAS single-threaded), so that its peak
+resident memory (resource.getrusage ru_maxrss) is its own: first a cold run (which builds
+and caches the layer matrix), then warm runs (best of --repeat, fewer if a run is long).
+Errors are against the extrapolated converged sigma_po of benchmarks/convergence.py, read
+from its JSON-lines results (--ref); without them the error column is empty.
+Subprocesses run one at a time, so the timings are not disturbed by each other (other
+users of the machine may still disturb them: the load average is printed).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import platform
+import subprocess
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+
+PAPER_STEPS = dict(max_ddelta=0.005, max_dH=0.0125)
+UNIFORM_M = (400, 800, 1600)
+EQUAL_ERROR = ["std", "b300-r0.1", "E0-b6.48"]
+TARGETS = dict(std_time=0.5, std_err=0.1, time=2.0, err=0.5, speedup=10.0, rss=300.0)
+
+
+def method_kwargs(method):
+    if method == "default":
+        return {}
+    if method == "paper":
+        return dict(M=200, **PAPER_STEPS)
+    if method.startswith("paper M="):
+        return dict(M=int(method.split("=")[1]), **PAPER_STEPS)
+    raise ValueError(method)
+
+
+# ----------------------------------------------------------------------------- child
+def child(spec):
+    """Run one (case, method) cold then warm; print a JSON line."""
+    import resource
+
+    from adhesion_db.solver import simulate
+    from convergence import CASES
+    c = CASES[spec["case"]]
+    kw = method_kwargs(spec["method"])
+    rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+    def once():
+        t0 = time.perf_counter()
+        ds = simulate(c["a_a0"], c["b_a0"], c["rate"], protocol=c["protocol"], k=c["k"],
+                      Sigma0=0.05, **kw)
+        return time.perf_counter() - t0, ds
+
+    cold, ds = once()
+    warm = []
+    budget = spec.get("warm_budget", 20.0)
+    for _ in range(spec["repeat"]):
+        if warm and sum(warm) + warm[-1] > budget:
+            break
+        if not warm and cold > budget:     # long runs: one warm run only
+            wt, ds = once()
+            warm.append(wt)
+            break
+        wt, ds = once()
+        warm.append(wt)
+    a = ds.attrs
+    out = dict(case=spec["case"], method=spec["method"], cold=cold, warm=min(warm),
+               warm_median=sorted(warm)[len(warm) // 2], n_warm=len(warm),
+               sigma_po=float(ds.sigma_mean.max()), status=a["status"],
+               n_unknowns=int((a["n_nodes"] + 1) // 2), n_nodes=int(a["n_nodes"]),
+               n_steps=int(a["n_steps"]), n_newton=int(a["n_newton"]),
+               n_rejected=int(a["n_rejected"]), n_snaps=int(a["n_snaps"]),
+               rss_import=rss0,
+               rss_peak=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0)
+    print("RESULT " + json.dumps(out), flush=True)
+
+
+def run_child(case, method, repeat):
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
+    spec = json.dumps(dict(case=case, method=method, repeat=repeat))
+    p = subprocess.run([sys.executable, os.path.abspath(__file__), "--child", spec],
+                       capture_output=True, text=True, env=env)
+    for line in p.stdout.splitlines():
+        if line.startswith("RESULT "):
+            return json.loads(line[7:])
+    return dict(case=case, method=method, status=f"error: {p.stderr.strip()[-300:]}")
+
+
+# ----------------------------------------------------------------------------- tables
+def references(path, names):
+    """case -> extrapolated converged sigma_po (benchmarks/convergence.py)."""
+    if not path or not os.path.exists(path):
+        return {}
+    import convergence as cv
+    res = cv.load(path)
+    out = {}
+    for n in names:
+        if (n, "default") in res:
+            r = cv.analyse(n, res)
+            if math.isfinite(r["extrapolated"]):
+                out[n] = (r["extrapolated"], r["err_bar_pct"])
+    return out
+
+
+COLS = [("case", "case", ""), ("method", "method", ""), ("unknowns", "n_unknowns", ""),
+        ("cold s", "cold", ".3f"), ("warm s", "warm", ".3f"), ("steps", "n_steps", ""),
+        ("Newton", "n_newton", ""), ("rejected", "n_rejected", ""), ("snaps", "n_snaps", ""),
+        ("sigma_po", "sigma_po", ".5f"), ("error %", "err_pct", "+.3f"),
+        ("ref +- %", "ref_bar_pct", ".3f"), ("peak RSS MB", "rss_peak", ".0f"),
+        ("status", "status", "")]
+
+
+def summarise(rows, names):
+    from convergence import markdown
+    print("\n## runs (warm: best of the warm runs; cold: first run, builds the matrix)\n")
+    print(markdown(rows, COLS))
+    by = {(r["case"], r["method"]): r for r in rows}
+    lines = []
+    d = [r for r in rows if r["method"] == "default" and "warm" in r]
+    if "std" in names and ("std", "default") in by and "warm" in by[("std", "default")]:
+        s = by[("std", "default")]
+        ok = s["warm"] <= TARGETS["std_time"] and abs(s.get("err_pct", math.inf)) <= TARGETS["std_err"]
+        lines.append(f"standard case: {s['warm']:.3f} s warm ({s['cold']:.3f} s cold), error "
+                     f"{s.get('err_pct', float('nan')):+.3f} % -> target <= "
+                     f"{TARGETS['std_time']} s, <= {TARGETS['std_err']} %: "
+                     f"{'met' if ok else 'MISSED'}")
+    if d:
+        slow = [f"{r['case']} ({r['warm']:.2f} s)" for r in d if r["warm"] > TARGETS["time"]]
+        bad = [f"{r['case']} ({r['err_pct']:+.3f} %)" for r in d
+               if abs(r.get("err_pct", 0.0)) > TARGETS["err"]]
+        tmax = max(d, key=lambda r: r["warm"])
+        emax = max(d, key=lambda r: abs(r.get("err_pct", 0.0)))
+        lines.append(f"default, all {len(d)} cases: max warm time {tmax['warm']:.2f} s "
+                     f"({tmax['case']}), max |error| {abs(emax.get('err_pct', float('nan'))):.3f} % "
+                     f"({emax['case']}); over {TARGETS['time']} s: {', '.join(slow) or 'none'}; "
+                     f"over {TARGETS['err']} %: {', '.join(bad) or 'none'}")
+    pm = [r for r in rows if r["method"] == "paper" and "warm" in r]
+    if pm:
+        ratio = [by[(r["case"], "paper")]["warm"] / r["warm"] for r in d
+                 if (r["case"], "paper") in by and "warm" in by[(r["case"], "paper")]]
+        lines.append(f"paper M=200 / default, warm time: median {sorted(ratio)[len(ratio) // 2]:.1f}x, "
+                     f"min {min(ratio):.1f}x, max {max(ratio):.1f}x")
+    rss = [r["rss_peak"] for r in rows if "rss_peak" in r]
+    if rss:
+        big = max((r for r in rows if "rss_peak" in r), key=lambda r: r["rss_peak"])
+        lines.append(f"peak RSS: max {big['rss_peak']:.0f} MB ({big['case']}, {big['method']}); "
+                     f"default runs max {max(r['rss_peak'] for r in d):.0f} MB "
+                     f"(Python + numpy + xarray after import: ~{d[0]['rss_import']:.0f} MB)"
+                     if d else "")
+    # equal error
+    eq = []
+    for n in names:
+        base = by.get((n, "default"))
+        if not base or "err_pct" not in base:
+            continue
+        seq = [by.get((n, "paper"))] + [by.get((n, f"paper M={M}")) for M in UNIFORM_M]
+        seq = [r for r in seq if r and "err_pct" in r]
+        if len(seq) < 2:
+            continue
+        target = max(abs(base["err_pct"]), 1e-9)
+        hit = next((r for r in seq if abs(r["err_pct"]) <= target), None)
+        hit05 = next((r for r in seq if abs(r["err_pct"]) <= TARGETS["err"]), None)
+        fin = seq[-1]
+        if hit:
+            s = (f"{n}: the paper's method reaches the default's |error| "
+                 f"{target:.3f} % at {hit['method']} ({hit['warm']:.2f} s): "
+                 f"{hit['warm'] / base['warm']:.0f}x the default's {base['warm']:.3f} s")
+        else:
+            s = (f"{n}: the paper's method does not reach the default's |error| {target:.3f} % "
+                 f"up to {fin['method']} ({fin['err_pct']:+.3f} %, {fin['warm']:.2f} s): "
+                 f"speed-up > {fin['warm'] / base['warm']:.0f}x")
+        if hit05:
+            s += (f"; it reaches 0.5 % at {hit05['method']} ({hit05['warm']:.2f} s, "
+                  f"{hit05['warm'] / base['warm']:.0f}x)")
+        eq.append(s)
+    print("\n## summary\n")
+    for line in lines + eq:
+        print("- " + line)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--child", help=argparse.SUPPRESS)
+    ap.add_argument("--ref", default="convergence_results.jsonl",
+                    help="JSON-lines results of benchmarks/convergence.py (reference values)")
+    ap.add_argument("--quick", action="store_true", help="only the quick cases of convergence.py")
+    ap.add_argument("--cases", help="comma-separated case names (default: all)")
+    ap.add_argument("--equal-error", default=",".join(EQUAL_ERROR),
+                    help="cases also run with the paper's method at M = 400, 800, 1600 "
+                         "('' for none)")
+    ap.add_argument("--methods", default="default,paper", help="methods on every case")
+    ap.add_argument("--repeat", type=int, default=3, help="warm runs (at most)")
+    ap.add_argument("--out", default="solver_bench.jsonl",
+                    help="JSON-lines file of the results (resumed if it exists)")
+    ap.add_argument("--table-only", action="store_true")
+    a = ap.parse_args(argv)
+    if a.child:
+        child(json.loads(a.child))
+        return
+    import convergence as cv
+    names = cv.QUICK if a.quick else (a.cases.split(",") if a.cases else list(cv.CASES))
+    eqn = [n for n in a.equal_error.split(",") if n and n in names]
+    tasks = [(n, m) for n in names for m in a.methods.split(",")]
+    tasks += [(n, f"paper M={M}") for n in eqn for M in UNIFORM_M]
+    print(f"# solver speed: {platform.node()}, {os.cpu_count()} cpus, "
+          f"{_cpu_model()}, python {sys.version.split()[0]}, {time.strftime('%Y-%m-%d %H:%M')}")
+    print(f"# package: {cv.provenance()}; load average at start: {os.getloadavg()}")
+    done = {}
+    if os.path.exists(a.out):
+        for line in open(a.out):
+            if line.strip():
+                r = json.loads(line)
+                done[(r["case"], r["method"])] = r
+    if not a.table_only:
+        with open(a.out, "a") as fh:
+            for i, (n, m) in enumerate(tasks, 1):
+                if (n, m) in done:
+                    continue
+                r = run_child(n, m, a.repeat)
+                r["loadavg"] = os.getloadavg()[0]
+                fh.write(json.dumps(r) + "\n")
+                fh.flush()
+                done[(n, m)] = r
+                print(f"[{i}/{len(tasks)}] {n:<16}{m:<16} "
+                      + (f"cold {r['cold']:.3f} s warm {r['warm']:.3f} s sigma_po "
+                         f"{r['sigma_po']:.5f} rss {r['rss_peak']:.0f} MB {r['status']}"
+                         if "warm" in r else r["status"]), flush=True)
+    ref = references(a.ref, names)
+    rows = []
+    for n, m in tasks:
+        r = dict(done.get((n, m), dict(case=n, method=m, status="missing")))
+        if n in ref and "sigma_po" in r:
+            r["err_pct"] = 100 * (r["sigma_po"] / ref[n][0] - 1)
+            r["ref_bar_pct"] = ref[n][1]
+        rows.append(r)
+    summarise(rows, names)
+
+
+def _cpu_model():
+    try:
+        for line in open("/proc/cpuinfo"):
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor()
+
+
+if __name__ == "__main__":
+    main()
