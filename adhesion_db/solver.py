@@ -112,7 +112,10 @@ class StepProblem:
             big = float(np.max(np.abs(dH)))
             if not np.isfinite(big):
                 return H, False, it
-            if big < self.tol and lam == 0.0:
+            # converged: this step is below tol, or small enough that the error left after
+            # it (quadratic convergence, ~ big^2 with an O(10-100) constant) is
+            if lam == 0.0 and (big < self.tol or (big < 1e-6 and big < 1e3 * self.tol ** 0.5
+                                                  and not np.any(dH < -0.5 * H))):
                 return H + dH, True, it
             s = 1.0
             shrink = dH < -0.5 * H
