@@ -15,12 +15,13 @@ Durability (what a SIGKILL can cost)
   (``<store>.tmp-<pid>``), fsync'ed and moved over the old one with ``os.replace`` (atomic
   on POSIX).  At any instant the path holds either the old or the new complete file.
 * Rewriting the whole file for every run would cost O(store) per run, so every finished
-  run is first written to the *journal*: a directory ``<store>.journal/`` with one small
-  one-run store per run, itself written to a temporary name and renamed (about 2-3 ms a
-  run).  Every ``flush_interval`` seconds (and at the end) the journal is merged into the
-  store by one atomic rewrite, after which the merged journal files are deleted.  A kill
-  between the rename and the deletion only leaves journal entries identical to stored
-  runs; replaying them is idempotent.
+  run is first appended to the *journal* ``<store>.journal``: an append-only log, one
+  length-prefixed, crc32-checked entry per run written with one ``write()`` and
+  ``fdatasync`` (about 1 ms a run).  Every ``flush_interval`` seconds (and at the end) the
+  journal is merged into the store by one atomic rewrite, and then deleted.  A kill
+  between the rename and the deletion only leaves entries identical to stored runs
+  (replaying them is idempotent); a kill in the middle of an append leaves a torn last
+  entry, which fails its check and is dropped.
 * So a SIGKILL loses at most the runs in flight (computed but not yet journaled).  A plain
   ``xr.open_dataset(path)`` shows the runs up to the last merge; :func:`open_store` also
   shows journaled runs, and the next sweep on the store merges them first.
@@ -37,14 +38,15 @@ from __future__ import annotations
 import contextlib
 import fcntl
 import glob
-import hashlib
 import json
 import math
 import os
 import socket
 import subprocess
+import struct
 import tempfile
 import time
+import zlib
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 
@@ -800,102 +802,130 @@ class StoreLock:
 # the store
 
 
-def journal_dir(path) -> str:
+def journal_path(path) -> str:
     return os.fspath(path) + ".journal"
 
 
-def _journal_files(path):
-    d = journal_dir(path)
-    if not os.path.isdir(d):
-        return []
-    return sorted(glob.glob(os.path.join(d, "*.nc")))
+# The journal is an append-only log of finished runs.  One entry:
+#   b"ADBJ" | u64 payload length | u32 crc32(payload) | payload
+#   payload = u64 header length | header (JSON) | raw array bytes
+# The header holds the record (key, protocol, info, attributes), the identity of the store
+# it was written for, and for each array its name, dims, dtype, shape and attributes.
+# Entries are written with one write() each and fdatasync'ed; a SIGKILL can only tear the
+# last entry, which fails its length or crc check and is dropped (and cut off by the next
+# writer).  Arrays are read with np.frombuffer: no pickle, nothing evaluated.
+_JMAGIC = b"ADBJ"
+_JHEAD = struct.Struct("<4sQI")
+_U64 = struct.Struct("<Q")
 
 
-JOURNAL_ATTR = "adhesion_db_journal_entry"
+def _enc_attr(v):
+    if isinstance(v, np.ndarray):
+        return {"__ndarray__": v.tolist(), "dtype": v.dtype.str}
+    if isinstance(v, np.generic):
+        return v.item()
+    if isinstance(v, (list, tuple)):
+        return [_enc_attr(x) for x in v]
+    return v
 
 
-def write_run_file(path, rec: RunRecord, meta: StoreMeta):
-    """One run as a small netCDF file (a journal entry): its variables with their
-    attributes, and the rest of the record and the store identity as one JSON attribute."""
-    import netCDF4
-    nc = netCDF4.Dataset(path, "w", format="NETCDF4")
-    try:
-        for d, n in rec.lengths().items():
-            nc.createDimension(d, n)
-        for name, (dims, vals) in rec.data.items():
-            typ = _nc_type(vals)
-            v = nc.createVariable(name, typ, dims)
-            if rec.var_attrs.get(name):
-                v.setncatts(rec.var_attrs[name])
-            if typ is str:
-                vals = np.asarray(vals, dtype=object)
-            v[...] = vals
-        ident = {k: getattr(meta, k) for k in ("k", "Sigma0", "foundation", "nu", "numerics",
-                                               "numerics_fingerprint", "solver_version",
-                                               "fields")}
-        body = {"b_a0": rec.b_a0, "a_a0": rec.a_a0, "rate": rec.rate,
-                "protocol": rec.protocol.to_attrs(), "info": rec.info, "globals": rec.globals,
-                "extra": rec.extra, "coords": list(rec.coords), "store": ident}
-        nc.setncattr(JOURNAL_ATTR, 1)
-        nc.setncattr("record", json.dumps(body, allow_nan=True))
-    finally:
-        nc.close()
+def _dec_attr(v):
+    if isinstance(v, dict) and "__ndarray__" in v:
+        dt = np.dtype(v["dtype"])
+        if dt.kind not in "biufcUS":
+            raise ValueError(f"dtype {dt} not allowed in a journal")
+        return np.array(v["__ndarray__"], dtype=dt)
+    return v
 
 
-def read_run_file(path):
-    """Inverse of :func:`write_run_file` -> (StoreMeta of the store it was made for, record)."""
-    import netCDF4
-    try:
-        nc = netCDF4.Dataset(path, "r")
-    except OSError as e:
-        raise StoreError(f"{path}: not a readable netCDF4 file: {e}") from None
-    try:
-        nc.set_auto_maskandscale(False)
-        if JOURNAL_ATTR not in nc.ncattrs():
-            raise StoreError(f"{path}: not an adhesion_db journal entry")
-        body = json.loads(nc.getncattr("record"))
-        p = body["protocol"]
-        proto = Trapezoid.from_values(p["protocol"], p["delta0"], p["delta_load"],
-                                      p["rate_load"], p["dwell"])
-        data, var_attrs = {}, {}
-        for name, v in nc.variables.items():
-            vals = np.array(v[...])
-            if v.dtype is str:
-                vals = vals.astype(str)
-            data[name] = (tuple(v.dimensions), vals)
-            var_attrs[name] = {a: v.getncattr(a) for a in v.ncattrs()}
-        rec = RunRecord(float(body["b_a0"]), float(body["a_a0"]), float(body["rate"]), proto,
-                        body["info"], data, var_attrs, tuple(body["coords"]), body["extra"],
-                        body["globals"])
-        st = body["store"]
-        meta = StoreMeta(**{k: st[k] for k in ("k", "Sigma0", "foundation", "numerics",
-                                               "numerics_fingerprint", "solver_version",
-                                               "fields")}, nu=float(st["nu"]))
-        return meta, rec
-    except StoreError:
-        raise
-    except (OSError, RuntimeError, KeyError, TypeError, ValueError) as e:
-        raise StoreError(f"{path}: unreadable journal entry: {type(e).__name__}: {e}") from None
-    finally:
-        nc.close()
+def _identity(meta: StoreMeta) -> dict:
+    return {k: getattr(meta, k) for k in ("k", "Sigma0", "foundation", "nu", "numerics",
+                                          "numerics_fingerprint", "solver_version", "fields")}
+
+
+def encode_entry(rec: RunRecord, meta: StoreMeta) -> bytes:
+    """One journal entry (bytes) for ``rec`` written for the store of ``meta``."""
+    arrays, blobs = [], []
+    for name, (dims, vals) in rec.data.items():
+        vals = np.asarray(vals)
+        e = {"name": name, "dims": list(dims), "shape": list(vals.shape),
+             "attrs": {k: _enc_attr(v) for k, v in rec.var_attrs.get(name, {}).items()}}
+        if vals.dtype.kind in "USO":
+            e["strings"] = [str(x) for x in vals.ravel()]
+        else:
+            blob = np.ascontiguousarray(vals).tobytes()
+            e.update(dtype=vals.dtype.str, nbytes=len(blob))
+            blobs.append(blob)
+        arrays.append(e)
+    header = json.dumps({
+        "b_a0": rec.b_a0, "a_a0": rec.a_a0, "rate": rec.rate,
+        "protocol": rec.protocol.to_attrs(), "info": rec.info, "globals": rec.globals,
+        "extra": rec.extra, "coords": list(rec.coords), "store": _identity(meta),
+        "arrays": arrays}, allow_nan=True).encode()
+    payload = _U64.pack(len(header)) + header + b"".join(blobs)
+    return _JHEAD.pack(_JMAGIC, len(payload), zlib.crc32(payload)) + payload
+
+
+def _decode_payload(payload: bytes):
+    (n,) = _U64.unpack_from(payload, 0)
+    h = json.loads(payload[8:8 + n].decode())
+    off = 8 + n
+    data, var_attrs = {}, {}
+    for e in h["arrays"]:
+        shape = tuple(int(x) for x in e["shape"])
+        if "strings" in e:
+            vals = np.array(e["strings"], dtype=str).reshape(shape)
+        else:
+            dt = np.dtype(e["dtype"])
+            if dt.kind not in "biuf":
+                raise ValueError(f"dtype {dt} not allowed in a journal")
+            nb = int(e["nbytes"])
+            vals = np.frombuffer(payload, dtype=dt, count=nb // dt.itemsize,
+                                 offset=off).reshape(shape).copy()
+            off += nb
+        data[e["name"]] = (tuple(e["dims"]), vals)
+        var_attrs[e["name"]] = {k: _dec_attr(v) for k, v in e["attrs"].items()}
+    p = h["protocol"]
+    proto = Trapezoid.from_values(p["protocol"], p["delta0"], p["delta_load"], p["rate_load"],
+                                  p["dwell"])
+    rec = RunRecord(float(h["b_a0"]), float(h["a_a0"]), float(h["rate"]), proto, h["info"],
+                    data, var_attrs, tuple(h["coords"]), h["extra"], h["globals"])
+    st = h["store"]
+    meta = StoreMeta(**{k: st[k] for k in ("k", "Sigma0", "foundation", "numerics",
+                                           "numerics_fingerprint", "solver_version",
+                                           "fields")}, nu=float(st["nu"]))
+    return meta, rec
 
 
 def read_journal(path):
-    """[(file, meta, record)] of the journal of ``path`` (files that vanish while being
-    read, merged by a concurrent writer, are skipped)."""
-    out = []
-    for f in _journal_files(path):
+    """([(meta, record)], good_length) of the journal of ``path`` (none: ([], 0)).
+
+    Reading stops at the first entry that is torn (short or failing its crc): the tail a
+    SIGKILL in the middle of an append can leave.
+    """
+    jp = journal_path(path)
+    try:
+        with open(jp, "rb") as f:
+            buf = f.read()
+    except FileNotFoundError:
+        return [], 0
+    out, off = [], 0
+    while off + _JHEAD.size <= len(buf):
+        magic, n, crc = _JHEAD.unpack_from(buf, off)
+        start = off + _JHEAD.size
+        if magic != _JMAGIC or start + n > len(buf):
+            break
+        payload = buf[start:start + n]
+        if zlib.crc32(payload) != crc:
+            break
         try:
-            out.append((f,) + read_run_file(f))
-        except FileNotFoundError:
-            continue
-        except StoreError as e:
-            if not os.path.exists(f):
-                continue
-            # journal files are renamed into place complete, so this is not a torn write
-            raise StoreError(f"journal entry {f} of store {path} is unreadable ({e}); "
-                             f"move it away to go on") from None
-    return out
+            out.append(_decode_payload(payload))
+        except (KeyError, TypeError, ValueError, struct.error) as e:
+            raise StoreError(f"journal {jp} of store {path}: entry at byte {off} is "
+                             f"unreadable ({type(e).__name__}: {e}); move the journal away "
+                             f"to go on") from None
+        off = start + n
+    return out, off
 
 
 class Store:
@@ -910,7 +940,8 @@ class Store:
         self.grid = Grid()
         self.records: dict = {}
         self.var_specs: dict = {}
-        self.journaled: list[str] = []   # journal files merged into memory, not yet flushed
+        self.journaled = 0               # journal entries in memory, not yet merged
+        self._jfd = None                 # the journal, open for appending
         self.dirty = False
         self.write_seconds = 0.0         # time spent writing (journal + flushes)
 
@@ -928,8 +959,7 @@ class Store:
         or a new empty one.  Journaled runs of an interrupted sweep are merged in memory."""
         path = os.fspath(path)
         # torn temporary files left by a killed writer (we hold the lock: nobody writes)
-        for tmp in glob.glob(glob.escape(path) + ".tmp-*") + glob.glob(
-                os.path.join(glob.escape(journal_dir(path)), "*.tmp-*")):
+        for tmp in glob.glob(glob.escape(path) + ".tmp-*"):
             with contextlib.suppress(OSError):
                 os.unlink(tmp)
         if os.path.exists(path):
@@ -946,16 +976,21 @@ class Store:
         st.replay_journal()
         return st
 
-    def replay_journal(self, entries=None):
-        """Merge the journal (or ``entries`` from :func:`read_journal`) into memory."""
-        for f, meta, rec in (read_journal(self.path) if entries is None else entries):
+    def replay_journal(self, entries=None, truncate=True):
+        """Merge the journal (or ``entries`` from :func:`read_journal`) into memory; with
+        ``truncate`` (the writer, under the lock) cut off a torn last entry."""
+        entries, good = read_journal(self.path) if entries is None else entries
+        for meta, rec in entries:
             diff = self.meta.differences(meta)
             if diff:
-                raise StoreError(f"journal entry {f} of store {self.path} was made with other "
-                                 f"settings: " + "; ".join(diff) + "; move it away to go on")
+                raise StoreError(f"journal {journal_path(self.path)} of store {self.path} "
+                                 f"holds runs made with other settings: " + "; ".join(diff)
+                                 + "; move it away to go on")
             self.add_run(rec)
-            if f not in self.journaled:
-                self.journaled.append(f)
+            self.journaled += 1
+        jp = journal_path(self.path)
+        if truncate and os.path.exists(jp) and os.path.getsize(jp) > good:
+            os.truncate(jp, good)
 
     # ---- contents
     def add_grid(self, b_a0=(), a_a0=(), rate=(), protocols=()):
@@ -1017,24 +1052,24 @@ class Store:
 
     # ---- writing
     def journal(self, rec: RunRecord):
-        """Make a finished run durable at once: one small file in the journal."""
+        """Make a finished run durable at once: append it to the journal (one write, then
+        fdatasync; ~1 ms).  Call only under the store's lock."""
         t0 = time.perf_counter()
-        d = journal_dir(self.path)
-        os.makedirs(d, exist_ok=True)
-        name = hashlib.sha1(repr(rec.key).encode()).hexdigest()[:20] + ".nc"
-        final = os.path.join(d, name)
-        tmp = final + f".tmp-{os.getpid()}"
-        try:
-            write_run_file(tmp, rec, self.meta)
-            _fsync_path(tmp)
-            os.replace(tmp, final)
-        except BaseException:
-            with contextlib.suppress(OSError):
-                os.unlink(tmp)
-            raise
-        if final not in self.journaled:
-            self.journaled.append(final)
+        entry = encode_entry(rec, self.meta)
+        if self._jfd is None:
+            self._jfd = os.open(journal_path(self.path), os.O_WRONLY | os.O_APPEND | os.O_CREAT,
+                                0o644)
+        view = memoryview(entry)
+        while view:
+            view = view[os.write(self._jfd, view):]
+        os.fdatasync(self._jfd)
+        self.journaled += 1
         self.write_seconds += time.perf_counter() - t0
+
+    def close(self):
+        if self._jfd is not None:
+            os.close(self._jfd)
+            self._jfd = None
 
     def flush(self, note=None):
         """Rewrite the store atomically with everything in memory, then drop the journal."""
@@ -1045,12 +1080,12 @@ class Store:
             line = f"{now_iso()} {note} (adhesion_db {package_version()}, git {git_commit()})"
             self.meta.history = (self.meta.history + "\n" + line).strip()
         write_atomic(self.path, self.meta, self.grid, self.records, self.var_specs)
-        for f in self.journaled:
-            with contextlib.suppress(OSError):
-                os.unlink(f)
-        self.journaled = []
-        with contextlib.suppress(OSError):
-            os.rmdir(journal_dir(self.path))
+        # the journal's runs are in the store now (a kill before this line leaves
+        # entries identical to stored runs: replaying them changes nothing)
+        self.close()
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(journal_path(self.path))
+        self.journaled = 0
         self.dirty = False
         self.write_seconds += time.perf_counter() - t0
 
@@ -1088,12 +1123,12 @@ def open_store(path):
     """
     import xarray as xr
     path = os.fspath(path)
-    if _journal_files(path):
+    if os.path.exists(journal_path(path)):
         # journal first, then the file: a merge by a concurrent sweep cannot hide a run
         entries = read_journal(path)
         if os.path.exists(path):
             st = Store.load(path)
-            st.replay_journal(entries)
+            st.replay_journal(entries, truncate=False)
             return st.to_dataset()
     check_file(path)
     try:

@@ -49,6 +49,8 @@ def main(argv=None):
     ap.add_argument("--synthetic", action="store_true",
                     help="a stand-in runner burning 0.3 s CPU per run instead of the solver")
     ap.add_argument("--cpu-seconds", type=float, default=0.3)
+    ap.add_argument("--repeat", type=int, default=1,
+                    help="interleaved repetitions; the table shows the best of each")
     args = ap.parse_args(argv)
     if args.synthetic:
         from adhesion_db.sweep import synthetic_run
@@ -57,18 +59,27 @@ def main(argv=None):
     else:
         runner = "adhesion_db.solver:simulate"
         what = "real solver (adhesion_db.solver.simulate, default graded mesh)"
-    tmp = tempfile.mkdtemp(prefix="adb-bench-")
-    try:
-        rows = [one("serial (in-process)", runner, "serial", None, tmp),
-                one("1 worker", runner, None, 1, tmp),
-                one("2 workers", runner, None, 2, tmp)]
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
+    configs = [("serial (in-process)", "serial", None), ("1 worker", None, 1),
+               ("2 workers", None, 2)]
+    best = {}
+    loads = []
+    for rep in range(args.repeat):      # interleaved repeats, best of each (noisy machines)
+        for label, sched, workers in configs:
+            tmp = tempfile.mkdtemp(prefix="adb-bench-")
+            try:
+                r = one(label, runner, sched, workers, tmp)
+            finally:
+                shutil.rmtree(tmp, ignore_errors=True)
+            loads.append(os.getloadavg()[0])
+            if label not in best or r["compute"] < best[label]["compute"]:
+                best[label] = r
+    rows = [best[c[0]] for c in configs]
     ref = rows[1]
     print(f"# adb.sweep benchmark: {rows[0]['n']} runs, {what}")
     print(f"grid: {GRID}")
-    print(f"python {platform.python_version()}, nproc {os.cpu_count()}, load average "
-          f"{os.getloadavg()[0]:.2f} at the end")
+    print(f"python {platform.python_version()}, nproc {os.cpu_count()}, best of "
+          f"{args.repeat}; 1-min load average after each sweep: "
+          + ", ".join(f"{x:.2f}" for x in loads))
     print()
     print("| scheduler | runs | total wall (s) | compute phase (s) | speed-up vs 1 worker "
           "(compute / total) | mean run (s) | store write per run (ms) | store / run time "

@@ -202,7 +202,42 @@ def test_journal_replay_and_stale_tmp(tmp_path):
     assert len(log.read_text().splitlines()) == n_before + 3
     assert (ds.status == S.STATUS_DETACHED).all()
     assert not os.path.exists(tmp_path / "s.nc.tmp-12345")
-    assert not os.path.exists(S.journal_dir(path))
+    assert not os.path.exists(S.journal_path(path))
+
+
+def test_torn_journal_tail_dropped(tmp_path):
+    """A SIGKILL in the middle of an append: the torn last entry is dropped and cut off."""
+    path = tmp_path / "s.nc"
+    st = S.Store.open_or_create(path, _meta())
+    recs = [S.RunRecord.from_run(synthetic_run(10.0, b, 1.0, PRESETS["T2"], fields=("start",)))
+            for b in (1.0, 2.0, 3.0)]
+    for r in recs:
+        st.add_run(r)
+        st.journal(r)
+    st.close()
+    jp = S.journal_path(path)
+    size = os.path.getsize(jp)
+    with open(jp, "r+b") as f:                  # tear the last entry
+        f.truncate(size - 100)
+    entries, good = S.read_journal(path)
+    assert len(entries) == 2 and good < size - 100
+    meta, rec = entries[1]
+    assert not meta.differences(_meta()) and rec.key == recs[1].key
+    assert rec.info == recs[1].info and rec.extra == recs[1].extra
+    for name, attrs in recs[1].var_attrs.items():
+        got = rec.var_attrs[name]
+        assert set(got) == set(attrs)
+        for k, v in attrs.items():
+            assert np.asarray(got[k]).dtype == np.asarray(v).dtype
+            np.testing.assert_array_equal(got[k], v)
+    for name, (dims, vals) in recs[1].data.items():
+        assert rec.data[name][0] == dims and rec.data[name][1].dtype == vals.dtype
+        np.testing.assert_array_equal(rec.data[name][1], vals)
+    st2 = S.Store.open_or_create(path, _meta())     # the next writer
+    assert len(st2.records) == 2 and os.path.getsize(jp) == good
+    with open(jp, "ab") as f:                       # garbage, not an entry
+        f.write(b"ADBJ" + b"\xff" * 40)
+    assert len(S.read_journal(path)[0]) == 2
 
 
 def test_status_codes():

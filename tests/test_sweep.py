@@ -264,7 +264,7 @@ def _kill_and_resume(tmp_path, sched, cost, kills, flush_interval, in_flight):
     for n, stored in marks:
         assert not stored & set(logged[n:]), stored & set(logged[n:])
     assert sum(c - 1 for c in counts.values()) <= in_flight * len(kills)
-    assert not os.path.exists(S.journal_dir(store))
+    assert not os.path.exists(S.journal_path(store))
     xr.open_dataset(store).close()
 
 
