@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from .validation import check_choice, check_int, check_real
 
 #: bumped whenever a change of the solver changes its numbers
-SOLVER_VERSION = "1"
+SOLVER_VERSION = "2"
 
 
 @dataclass(frozen=True)
@@ -33,6 +33,7 @@ class Numerics:
     fine_fraction: float = 0.15
     max_ddelta: float = 0.1
     max_dH: float = 0.05
+    max_dac_a0: float = 0.25
     tol: float = 1e-9
     max_steps: int = 20000
     H_stop: float = 20.0
@@ -52,6 +53,7 @@ class Numerics:
         check_real("fine_fraction", self.fine_fraction, 0.0, 1.0, lo_open=True)
         check_real("max_ddelta", self.max_ddelta, 1e-6, 1.0)
         check_real("max_dH", self.max_dH, 1e-6, 1.0)
+        check_real("max_dac_a0", self.max_dac_a0, 1e-4, 1e4)
         check_real("tol", self.tol, 1e-14, 1e-3)
         check_int("max_steps", self.max_steps, 10, 10_000_000)
         check_real("H_stop", self.H_stop, 2.0, 1e6)

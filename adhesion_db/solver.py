@@ -221,9 +221,15 @@ class Run:
         return Hn, ok, ok
 
     def _jump(self, H, Hn):
-        """Largest gap change relative to the allowed max_dH (absolute near contact,
-        relative beyond H = 1)."""
-        return float(np.max(np.abs(Hn - H) / np.maximum(1.0, H))) / self.numerics.max_dH
+        """The change over a step relative to what the step control allows: the largest
+        gap change against max_dH (absolute near contact, relative beyond H = 1), and the
+        crack advance against max_dac_a0 (in units of a0, so that the crack growth and
+        its speed at pull-off are sampled finely)."""
+        num = self.numerics
+        dH = float(np.max(np.abs(Hn - H) / np.maximum(1.0, H))) / num.max_dH
+        hp = self.law.H_peak
+        dac = abs(crack_ligament(self.x, Hn, hp) - crack_ligament(self.x, H, hp))
+        return max(dH, dac * self.a_a0 / num.max_dac_a0)
 
     def march(self, H, sig, u, t0, t1, delta_of_t, rate_of_stage, stage, dt_mode=None,
               record=True, stop=None):
