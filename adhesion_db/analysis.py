@@ -18,8 +18,9 @@ Definitions (all dimensionless as in the paper's section 5):
   (delta0 < 0) passes through LJ tension on approach, which must not count.
 * delta_P: the last crossing of sigma_mean from <= 0 to > 0 during unloading before
   pull-off, linearly interpolated in delta (Fig. 4b, "delta_{P=0}").
-* uniform (cohesive) detachment: the crack advanced by less than ``uniform_tol`` (1e-3 a)
-  before pull-off, i.e. a_c_po >= 0.999 for a crack starting at the edge, or it shows at
+* uniform (cohesive) detachment: the crack advanced by less than ``uniform_tol`` (0.1 a0,
+  a fraction of the cohesive length: a thin layer opens over a few b at its edge before it
+  lets go everywhere) before pull-off, or it shows at
   the pull-off sample only (no crack growth before pull-off was resolved: a thin layer's
   edge gap may pass 3^(1/6) h0 a moment before the rest).  Then V_c is undefined: NaN,
   and ``uniform_detachment`` = 1.
@@ -39,8 +40,8 @@ from .validation import check_choice, check_real
 
 #: the variables along ``time`` that the analysis reads
 RUN_VARS = ("t", "delta", "sigma_mean", "a_c", "stage")
-#: crack advance (in units of a) below which detachment counts as uniform
-UNIFORM_TOL = 1e-3
+#: crack advance (in units of a0) below which detachment counts as uniform
+UNIFORM_TOL = 0.1
 #: candidate V_c windows: these fractions of the crack advance before pull-off
 WINDOW_FRACTIONS = 2.0 ** -np.arange(6)
 
@@ -285,7 +286,7 @@ def pulloff(ds, *, degree=None, uniform_tol=UNIFORM_TOL, tail=True):
         local polynomial of the V_c fit; None (default): the better of both, run by run
         (:func:`_crack_speed`).
     uniform_tol : float
-        crack advance (units of a) below which detachment counts as uniform (default 1e-3).
+        crack advance (units of a0) below which detachment counts as uniform (default 0.1).
     tail : bool
         add the analytic LJ tail beyond the last sample to w_sep (:func:`_lj_tail`).
 
@@ -317,8 +318,9 @@ def pulloff(ds, *, degree=None, uniform_tol=UNIFORM_TOL, tail=True):
     if "time" not in ds["t"].dims:
         raise ValueError(f"pulloff: variable 't' has no 'time' dimension (dims {ds['t'].dims})")
     check_choice("degree", degree, (None, 1, 2))
-    uniform_tol = check_real("uniform_tol", uniform_tol, 0.0, 1.0, lo_open=True, hi_open=True)
+    uniform_tol = check_real("uniform_tol", uniform_tol, 0.0, 100.0, lo_open=True)
     a_a0, b_a0, Sigma0 = (_param(ds, n) for n in ("a_a0", "b_a0", "Sigma0"))
+    tol_a = uniform_tol / xr.DataArray(a_a0)                      # in units of a
     detached, status = _status(ds)
 
     run = ds[list(RUN_VARS)].reset_coords(drop=True)
@@ -327,9 +329,9 @@ def pulloff(ds, *, degree=None, uniform_tol=UNIFORM_TOL, tail=True):
     names = ("sigma_po", "delta_po", "delta_P", "t_po", "a_c_po", "uniform_detachment",
              "slope", "slope_err", "V_c_fit", "V_c_window", "work", "tail")
     res = xr.apply_ufunc(
-        _pulloff_core, *(run[v] for v in RUN_VARS),
-        kwargs={"uniform_tol": uniform_tol, "degree": degree},
-        input_core_dims=[["time"]] * len(RUN_VARS),
+        _pulloff_core, *(run[v] for v in RUN_VARS), tol_a,
+        kwargs={"degree": degree},
+        input_core_dims=[["time"]] * len(RUN_VARS) + [[]],
         output_core_dims=[[]] * len(names), dask="parallelized",
         output_dtypes=[float] * len(names))
     r = dict(zip(names, res))
