@@ -62,7 +62,7 @@ B_HISTORY = (0.3242, 1.0, 3.2425, 6.485, 12.97, 32.425, 64.85, 129.7, 300.0)
 RATES_CRACK = tuple(float(f"{v:.4g}") for v in np.geomspace(0.1, 100.0, 20))
 #: inset of Fig. 9: max enhancement at r = 100 for three punches
 A_ENH = (32.425, 64.85, 129.7)
-B_ENH = (0.1, 0.22, 0.47, 1.0, 2.0, 3.2425, 6.485, 9.0, 12.97, 22.0, 32.425)
+B_ENH = (0.1, 0.3242, 0.68, 1.0, 2.0, 3.2425, 6.485, 9.0, 12.97, 22.0, 32.425)
 RATE_ENH = 100.0
 RATE_PROFILES = 100.0
 #: elastic bound runs (k = 1) only need sigma_po: stop once sigma_mean fell below this
@@ -425,7 +425,14 @@ def save(fig, ctx: Context, name, note=True):
 def log_axis(axis, minor_labels=False):
     """A log axis labelled 0.1, 1, 10 (not 10^-1) and no minor-tick labels cluttering it."""
     from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
-    fmt = FuncFormatter(lambda v, _: f"{v:g}")
+    def label(v, _):
+        if v <= 0:
+            return ""
+        if 1e-3 <= v < 1e4:
+            return f"{v:g}"
+        e = math.log10(v)
+        return f"$10^{{{int(round(e))}}}$" if abs(e - round(e)) < 1e-9 else f"{v:.0e}"
+    fmt = FuncFormatter(label)
     axis.set_major_locator(LogLocator(base=10.0, subs=(1.0,) if not minor_labels else
                                       (1.0, 2.0, 5.0)))
     axis.set_major_formatter(fmt)

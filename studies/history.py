@@ -69,7 +69,7 @@ def run(ctx):
     figures = [fig4(ctx, ds, b_list[ib]), fig5(ctx, b_list, s, rel)]
     worst = int(np.nanargmax(spread))
     key = {
-        "b_fig4": b_list[ib],
+        "b_fig4": b_list[ib], "n_b": len(b_list),
         "sigma_po_fig4": {p: float(s[ib, j]) for j, p in enumerate(C.PROTOCOLS)},
         "spread_max": float(np.nanmax(spread)), "spread_max_b": b_list[worst],
         "spread_mean": float(np.nanmean(spread)),
