@@ -16,8 +16,9 @@ Durability (what a SIGKILL can cost)
   on POSIX).  At any instant the path holds either the old or the new complete file.
 * Rewriting the whole file for every run would cost O(store) per run, so every finished
   run is first appended to the *journal* ``<store>.journal``: an append-only log, one
-  length-prefixed, crc32-checked entry per run written with one ``write()`` and
-  ``fdatasync`` (about 1 ms a run).  Every ``flush_interval`` seconds (and at the end) the
+  length-prefixed, crc32-checked entry per run written with one ``write()`` (0.05 ms; the
+  kernel keeps it whatever happens to the process; ``fdatasync`` at most once a second,
+  so an OS crash or power cut could lose the last second of runs, never the store file).  Every ``flush_interval`` seconds (and at the end) the
   journal is merged into the store by one atomic rewrite, and then deleted.  A kill
   between the rename and the deletion only leaves entries identical to stored runs
   (replaying them is idempotent); a kill in the middle of an append leaves a torn last
@@ -942,6 +943,7 @@ class Store:
         self.var_specs: dict = {}
         self.journaled = 0               # journal entries in memory, not yet merged
         self._jfd = None                 # the journal, open for appending
+        self._synced = 0.0
         self.dirty = False
         self.write_seconds = 0.0         # time spent writing (journal + flushes)
 
@@ -1051,23 +1053,33 @@ class Store:
         self.dirty = True
 
     # ---- writing
+    #: seconds between fdatasync of the journal (group commit).  A SIGKILL loses nothing
+    #: that was written (the kernel keeps it); a power cut / OS crash may lose the entries
+    #: of the last SYNC_INTERVAL seconds, never the store file (fsync'ed before rename).
+    SYNC_INTERVAL = 1.0
+
     def journal(self, rec: RunRecord):
-        """Make a finished run durable at once: append it to the journal (one write, then
-        fdatasync; ~1 ms).  Call only under the store's lock."""
+        """Make a finished run durable at once: append it to the journal (one write(),
+        0.05 ms; fdatasync at most every SYNC_INTERVAL s).  Call only under the lock."""
         t0 = time.perf_counter()
         entry = encode_entry(rec, self.meta)
         if self._jfd is None:
             self._jfd = os.open(journal_path(self.path), os.O_WRONLY | os.O_APPEND | os.O_CREAT,
                                 0o644)
+            self._synced = time.monotonic()
         view = memoryview(entry)
         while view:
             view = view[os.write(self._jfd, view):]
-        os.fdatasync(self._jfd)
+        if time.monotonic() - self._synced >= self.SYNC_INTERVAL:
+            os.fdatasync(self._jfd)
+            self._synced = time.monotonic()
         self.journaled += 1
         self.write_seconds += time.perf_counter() - t0
 
     def close(self):
         if self._jfd is not None:
+            with contextlib.suppress(OSError):
+                os.fdatasync(self._jfd)
             os.close(self._jfd)
             self._jfd = None
 
@@ -1082,7 +1094,9 @@ class Store:
         write_atomic(self.path, self.meta, self.grid, self.records, self.var_specs)
         # the journal's runs are in the store now (a kill before this line leaves
         # entries identical to stored runs: replaying them changes nothing)
-        self.close()
+        if self._jfd is not None:
+            os.close(self._jfd)
+            self._jfd = None
         with contextlib.suppress(FileNotFoundError):
             os.unlink(journal_path(self.path))
         self.journaled = 0

@@ -15,10 +15,12 @@ from __future__ import annotations
 
 import argparse
 import functools
+import json
 import os
 import platform
 import shutil
 import subprocess
+import sys
 import tempfile
 import time
 
@@ -41,7 +43,41 @@ def one(label, runner, scheduler, workers, tmp):
             "store_per_run": last.store_seconds / n,
             "run_mean": float(ds.wall_time.mean()),
             "size_per_run": os.path.getsize(path) / n,
-            "status": {int(v): int((ds.status == v).sum()) for v in set(ds.status.values.ravel())}}
+            "status": {str(int(v)): int((ds.status == v).sum())
+                       for v in set(ds.status.values.ravel())}}
+
+
+def store_micro(sizes=(16, 160, 960)):
+    """Journal append per run, and a whole rewrite (merge) of stores of several sizes."""
+    from adhesion_db import store as S
+    from adhesion_db.numerics import SOLVER_VERSION, Numerics
+    from adhesion_db.sweep import synthetic_run
+    num = Numerics.resolve().to_attrs()
+    meta = S.StoreMeta(k=0.1, Sigma0=0.05, foundation="frictionless", nu=float("nan"),
+                       numerics=num["numerics"], numerics_fingerprint=num["numerics_fingerprint"],
+                       solver_version=SOLVER_VERSION)
+    base = [S.RunRecord.from_run(synthetic_run(10.0, 1.0 + i, 1.0)) for i in range(16)]
+    out = []
+    tmp = tempfile.mkdtemp(prefix="adb-bench-")
+    try:
+        for n in sizes:
+            st = S.Store(os.path.join(tmp, f"m{n}.nc"), meta)
+            for i in range(n):
+                r = base[i % 16]
+                st.add_run(S.RunRecord(1.0 + i, r.a_a0, r.rate, r.protocol, r.info, r.data,
+                                       r.var_attrs, r.coords, r.extra, r.globals))
+            t0 = time.perf_counter()
+            for r in list(st.records.values())[:100]:
+                st.journal(r)
+            jn = min(n, 100)
+            t_j = (time.perf_counter() - t0) / jn
+            t0 = time.perf_counter()
+            st.flush()
+            t_f = time.perf_counter() - t0
+            out.append((n, t_j, t_f, os.path.getsize(st.path)))
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return out
 
 
 def main(argv=None):
@@ -49,6 +85,7 @@ def main(argv=None):
     ap.add_argument("--synthetic", action="store_true",
                     help="a stand-in runner burning 0.3 s CPU per run instead of the solver")
     ap.add_argument("--cpu-seconds", type=float, default=0.3)
+    ap.add_argument("--config", type=int, default=None, help=argparse.SUPPRESS)
     ap.add_argument("--repeat", type=int, default=1,
                     help="interleaved repetitions; the table shows the best of each")
     args = ap.parse_args(argv)
@@ -61,15 +98,24 @@ def main(argv=None):
         what = "real solver (adhesion_db.solver.simulate, default graded mesh)"
     configs = [("serial (in-process)", "serial", None), ("1 worker", None, 1),
                ("2 workers", None, 2)]
+    if args.config is not None:         # one configuration, in this (fresh) process
+        label, sched, workers = configs[args.config]
+        tmp = tempfile.mkdtemp(prefix="adb-bench-")
+        try:
+            print(json.dumps(one(label, runner, sched, workers, tmp)))
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+        return
     best = {}
     loads = []
     for rep in range(args.repeat):      # interleaved repeats, best of each (noisy machines)
-        for label, sched, workers in configs:
-            tmp = tempfile.mkdtemp(prefix="adb-bench-")
-            try:
-                r = one(label, runner, sched, workers, tmp)
-            finally:
-                shutil.rmtree(tmp, ignore_errors=True)
+        for i, (label, _, _) in enumerate(configs):
+            # a fresh process each: no solver cache warmed by an earlier configuration
+            cmd = [sys.executable, os.path.abspath(__file__), "--config", str(i),
+                   "--cpu-seconds", str(args.cpu_seconds)] + (["--synthetic"] if args.synthetic
+                                                              else [])
+            out = subprocess.run(cmd, capture_output=True, text=True, check=True)
+            r = json.loads(out.stdout.strip().splitlines()[-1])
             loads.append(os.getloadavg()[0])
             if label not in best or r["compute"] < best[label]["compute"]:
                 best[label] = r
@@ -91,6 +137,15 @@ def main(argv=None):
               f"{r['run_mean']:.3f} | {1e3 * r['store_per_run']:.1f} | "
               f"{100 * r['store_per_run'] / r['run_mean']:.1f} % | "
               f"{r['size_per_run'] / 1024:.1f} |")
+    print()
+    print("Store costs alone (synthetic runs of 150-400 steps, this machine):")
+    print()
+    print("| runs in store | journal append per run (ms) | merge = atomic rewrite (ms) | "
+          "rewrite per run (ms) | file size per run (KiB) |")
+    print("|---|---|---|---|---|")
+    for n, t_j, t_f, size in store_micro():
+        print(f"| {n} | {1e3 * t_j:.2f} | {1e3 * t_f:.0f} | {1e3 * t_f / n:.2f} | "
+              f"{size / n / 1024:.1f} |")
     try:
         print()
         print("`" + subprocess.run(["date"], capture_output=True, text=True).stdout.strip()
