@@ -175,7 +175,7 @@ def parse_quantity(value, kind: str, name: str) -> float:
         if not m:
             raise ValueError(f"{name}: cannot read {value!r}; expected a number and a unit, "
                              f"e.g. '1.5 {DIMENSIONS[kind][1]}'")
-        return float(m.group(1)) * unit_factor(m.group(2), kind, name)
+        return float(f"{float(m.group(1)) * unit_factor(m.group(2), kind, name):.15g}")
     if isinstance(value, bool) or value is None:
         raise ValueError(f"{name} must be a number (SI: {DIMENSIONS[kind][1]}) or a string "
                          f"with a unit, got {value!r}")
@@ -297,7 +297,7 @@ class Material:
                 raise ValueError(
                     f"h0 and sigma0 are inconsistent with dgamma0: alpha_LJ h0 sigma0 = "
                     f"{implied:.6g} J/m^2 but dgamma0 = {dg:.6g} J/m^2 (relative tolerance "
-                    f"{CONSISTENCY_RTOL:g}); give two of dgamma0, h0, sigma0 (h0 = "
+                    f"{CONSISTENCY_RTOL:g}); give one of h0, sigma0 (h0 = "
                     f"{dg / (ALPHA_LJ * s0):.6g} m for this sigma0, sigma0 = "
                     f"{dg / (ALPHA_LJ * h0):.6g} Pa for this h0)")
         elif s0 is None:

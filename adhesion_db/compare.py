@@ -1,0 +1,1582 @@
+"""A material in SI units against the stored sweeps, and against measurements.
+
+``compare(material, tests, geometry)`` predicts the pull-off of a material
+(:class:`~adhesion_db.materials.Material`) for test conditions (layer thicknesses b in m,
+unloading speeds v in m/s) from the stored sweeps:
+
+1. The tests are converted to the paper's groups (a/a0, b/a0, r = v tau/h0, k, Sigma0;
+   adhesion_db.materials).
+2. The stores of the folders ``against`` (default: the shipped ``data/`` of the
+   repository) and of ``store_dir`` are searched for the ones that *cover* a test: same
+   k, creep series, foundation (and nu if bonded) and protocol, and the test's groups
+   inside the stored grid: b/a0 and rate between stored values, a/a0 equal to a stored
+   value (relative ``a_rtol``, default 1e-3) or between stored values.  Sigma0 need not
+   match: at fixed a/a0 and b/a0 the dimensionless problem does not depend on it
+   (DESIGN.md section 4), so sigma_po and dgamma_eff are taken as stored and
+   V_c tau/h0 is rescaled by Sigma0_store/Sigma0.
+3. Covered tests are interpolated (:class:`StoreModel`): multilinear in log space, i.e.
+   ln(sigma_po), ln(dgamma_eff), ln(V_c Sigma0) linear in ln(b/a0), ln(rate), ln(a/a0).
+   Error estimate (relative, in log space): along each axis with >= 3 stored values the
+   difference between the linear and the 3-point quadratic (Lagrange, in log space)
+   interpolant, which is the leading term of the linear interpolation error; along an
+   axis with 2 values t (1 - t) |Delta|, Delta the change between the two bracketing
+   values (a monotone function cannot be off by more than max(t, 1 - t) |Delta|); summed
+   in quadrature over the axes, and with the solver's own ``error_estimate`` of the
+   stencil's runs added in quadrature.  Of several covering stores the one with the
+   default numerics and the smallest error wins.
+4. Tests that no store covers are computed with ``adb.sweep`` into a per-material store
+   ``store_dir/material-<name>-<hash>.nc`` (hash of k, creep series, foundation, nu), so
+   the next comparison finds them; they are then read back at the stored node (no
+   interpolation).  ``compute=False`` leaves them NaN.
+5. The result (:class:`Comparison`) holds an ``xarray.Dataset`` over ``test`` (SI
+   values and groups) and a pandas table for printing; the reference materials (every
+   store of ``against``) appear side by side as their dimensionless sigma_po at the same
+   b/a0 and rate, at their stored a/a0 nearest to the material's.
+
+Physical units: sigma_po [Pa] = sigma0 * sigma_po_hat (the mean traction at pull-off,
+sigma_po_hat = P/(2 a L sigma0)); force per unit length P/L [N/m] = 2 a sigma0
+sigma_po_hat; Delta gamma_eff [J/m^2] = dgamma0 * dgamma_eff_hat (eq. dgeff);
+V_c [m/s] = V_c_hat h0 / tau_ref.
+
+Measurements (:func:`read_measurements`, :func:`fit_measurements`): a CSV of measured
+pull-off (thickness, speed, stress or force per length, units in the headers) is put
+beside the prediction, and the material's unknowns the data can constrain (dgamma0,
+tau, k) are fitted by least squares with the database as the model (see
+:func:`fit_measurements`).
+
+:func:`catalog` lists the stores of a folder.  ``add_compare_parser`` and
+``add_catalog_parser`` build the ``adhesion-db compare`` / ``adhesion-db catalog``
+subcommands.
+"""
+from __future__ import annotations
+
+import contextlib
+import functools
+import glob
+import hashlib
+import json
+import math
+import os
+import re
+import sys
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .materials import Geometry, Material, load_toml, unit_factor
+from .validation import check_real
+
+__all__ = ["compare", "catalog", "Comparison", "StoreModel", "read_tests", "read_measurements",
+           "fit_measurements", "FitResult", "shipped_data_dir", "default_store_dir",
+           "material_store_path", "add_compare_parser", "add_catalog_parser"]
+
+DEFAULT_PROTOCOL = "T2"
+MATERIAL_PREFIX = "material-"
+#: quantities interpolated from a store: name -> (variable of adb.pulloff, description)
+QUANTITIES = ("sigma_po", "dgamma_eff", "V_c_Sigma0")
+#: safety factor on the interpolation error estimate (module docstring, point 3): the
+#: largest ratio of actual to estimated error over 10 direct runs inside a coarse
+#: 3 x 3 grid (b/a0 = 1, 3, 9; rate = 0.1, 1, 10; a/a0 = 12, k = 0.1) was 1.13
+#: (1.06 with only the rates 0.1 and 10)
+INTERP_SAFETY = 1.5
+
+
+# ------------------------------------------------------------------------------ folders
+def shipped_data_dir() -> Path | None:
+    """The repository's ``data/`` folder next to the package (or $ADHESION_DB_DATA)."""
+    env = os.environ.get("ADHESION_DB_DATA")
+    if env:
+        return Path(env)
+    p = Path(__file__).resolve().parent.parent / "data"
+    return p if p.is_dir() else None
+
+
+def default_store_dir() -> Path:
+    """Where per-material stores go by default: $ADHESION_DB_STORE_DIR, else
+    $XDG_CACHE_HOME/adhesion_db (~/.cache/adhesion_db).  Not ``data/``: the shipped stores
+    are not written to."""
+    env = os.environ.get("ADHESION_DB_STORE_DIR")
+    if env:
+        return Path(env)
+    return Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "adhesion_db"
+
+
+def _store_files(places) -> list[Path]:
+    out = []
+    for p in places:
+        if p is None:
+            continue
+        p = Path(p)
+        if p.is_dir():
+            out += sorted(Path(f) for f in glob.glob(os.path.join(p, "*.nc")))
+        elif p.suffix == ".nc" and p.exists():
+            out.append(p)
+        elif not p.exists():
+            raise FileNotFoundError(f"against: {p} is neither a folder nor a store file")
+    seen, uniq = set(), []
+    for f in out:
+        r = f.resolve()
+        if r not in seen:
+            seen.add(r)
+            uniq.append(f)
+    return uniq
+
+
+def _slug(name: str) -> str:
+    s = re.sub(r"[^A-Za-z0-9]+", "-", name).strip("-").lower()
+    return s[:40] or "material"
+
+
+def material_store_path(material: Material, geometry: Geometry, store_dir=None) -> Path:
+    """The per-material store of ``material`` on ``geometry``'s foundation:
+    ``store_dir/material-<name>-<hash>.nc``, the hash of k, the creep series (times in
+    units of tau_ref), the foundation and (bonded) nu.  Sigma0, a, dgamma0, tau do not
+    enter: one store keeps every a/a0, b/a0 and rate of the material."""
+    cc = material.creep_compliance()
+    key = {"k": round(material.k, 12), "taus": [round(t, 12) for t in cc.taus],
+           "weights": [round(w, 12) for w in cc.weights], "foundation": geometry.foundation,
+           "nu": round(material.nu, 12) if geometry.foundation == "bonded" else None}
+    h = hashlib.sha1(json.dumps(key, sort_keys=True).encode()).hexdigest()[:10]
+    d = Path(store_dir) if store_dir is not None else default_store_dir()
+    return d / f"{MATERIAL_PREFIX}{_slug(material.name)}-{h}.nc"
+
+
+# ------------------------------------------------------------------------- store model
+def _axis_stencil(nodes, x, match_tol):
+    """Weights of one axis for the log value ``x`` on the sorted log ``nodes``.
+
+    Returns None if x is outside, else (lin, quad, t, pair): lin/quad lists of
+    (index, weight); quad None if fewer than 3 nodes (or x on a node, where both are
+    exact); t the position in the cell pair = (i, i+1) (None on a node)."""
+    n = len(nodes)
+    if n == 1 or np.any(np.abs(nodes - x) <= match_tol):
+        j = int(np.argmin(np.abs(nodes - x)))
+        if abs(nodes[j] - x) <= match_tol:
+            return [(j, 1.0)], None, None, None
+        return None
+    if x < nodes[0] or x > nodes[-1]:
+        return None
+    i = min(int(np.searchsorted(nodes, x, side="right")) - 1, n - 2)
+    t = (x - nodes[i]) / (nodes[i + 1] - nodes[i])
+    lin = [(i, 1.0 - t), (i + 1, t)]
+    quad = None
+    if n >= 3:
+        cands = []
+        if i - 1 >= 0:
+            cands.append((x - nodes[i - 1], (i - 1, i, i + 1)))
+        if i + 2 < n:
+            cands.append((nodes[i + 2] - x, (i, i + 1, i + 2)))
+        idx = min(cands)[1]
+        xs = nodes[list(idx)]
+        quad = []
+        for a, ia in enumerate(idx):
+            w = 1.0
+            for b_, _ in enumerate(idx):
+                if b_ != a:
+                    w *= (x - xs[b_]) / (xs[a] - xs[b_])
+            quad.append((ia, w))
+    return lin, quad, t, (i, i + 1)
+
+
+def _contract(V, stencils):
+    """sum over the tensor-product stencil of w * V[idx]; NaN if a used node is NaN."""
+    total = 0.0
+    for combo in np.ndindex(*[len(s) for s in stencils]):
+        w, idx = 1.0, []
+        for s, c in zip(stencils, combo):
+            w *= s[c][1]
+            idx.append(s[c][0])
+        if w == 0.0:
+            continue
+        total += w * V[tuple(idx)]
+    return total
+
+
+_CACHE: dict = {}
+
+
+class StoreModel:
+    """The pull-off quantities of one store (one protocol), interpolable in log space.
+
+    ``StoreModel.load(path, protocol)`` caches by file state.  Axes: b_a0, a_a0, rate (the
+    store's order); values: ln sigma_po, ln dgamma_eff, ln(V_c Sigma0) of the detached
+    runs (NaN elsewhere); ``solver_err``: the runs' relative error estimate of sigma_po.
+    """
+
+    AXES = ("b_a0", "a_a0", "rate")
+
+    def __init__(self, path, protocol=DEFAULT_PROTOCOL):
+        from .analysis import pulloff
+        from .protocol import get_protocol
+        from .store import STATUS_DETACHED, STATUS_NAMES, open_store
+        self.path = Path(path)
+        self.name = self.path.name
+        ds = open_store(self.path)
+        a = ds.attrs
+        self.k, self.Sigma0 = float(a["k"]), float(a["Sigma0"])
+        self.foundation, self.nu = str(a["foundation"]), float(a.get("nu", math.nan))
+        self.material_json = str(a.get("material", ""))
+        try:
+            m = json.loads(self.material_json) if self.material_json else {}
+        except ValueError:
+            m = {}
+        self.taus = tuple(float(t) for t in m.get("taus", (1.0,)))
+        self.weights = tuple(float(w) for w in m.get("weights", (1.0,)))
+        self.fingerprint = str(a.get("numerics_fingerprint", ""))
+        self.solver_version = str(a.get("solver_version", ""))
+        st = ds["status"].values.ravel()
+        self.counts = {n: int((st == i).sum()) for i, n in enumerate(STATUS_NAMES)}
+        self.protocols = [str(p) for p in ds["protocol"].values]
+        self.grid = {ax: np.asarray(ds[ax].values, float) for ax in self.AXES}
+        self.protocol = get_protocol(protocol)
+        self.has_protocol = False
+        names = self.protocols
+        if self.protocol.name in names:
+            i = names.index(self.protocol.name)
+            want = self.protocol.to_attrs()
+            self.has_protocol = all(
+                _close(float(ds[c].values[i]), float(want[c]))
+                for c in ("delta0", "delta_load", "rate_load", "dwell"))
+        shape = tuple(len(self.grid[ax]) for ax in self.AXES)
+        self.values = {q: np.full(shape, np.nan) for q in QUANTITIES}
+        self.solver_err = np.full(shape, np.nan)
+        self.status = np.zeros(shape, dtype=int)
+        if self.has_protocol:
+            one = ds.sel(protocol=self.protocol.name)
+            self.status = one["status"].transpose(*self.AXES).values.astype(int)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                po = pulloff(one).transpose(*self.AXES)
+            ok = (one["status"].transpose(*self.AXES).values == STATUS_DETACHED)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                vals = {"sigma_po": po["sigma_po"].values, "dgamma_eff": po["dgamma_eff"].values,
+                        "V_c_Sigma0": po["V_c"].values * self.Sigma0}
+                for q, v in vals.items():
+                    v = np.where(ok & (v > 0), v, np.nan)
+                    self.values[q] = np.log(v)
+            err = one["error_estimate"].transpose(*self.AXES).values
+            self.solver_err = np.where(ok, np.nan_to_num(err, nan=0.0), np.nan)
+        self.log_grid = {ax: np.log(self.grid[ax]) for ax in self.AXES}
+
+    @classmethod
+    def load(cls, path, protocol=DEFAULT_PROTOCOL) -> "StoreModel":
+        """The model of ``path``, cached until the store file or its journal changes."""
+        from .protocol import get_protocol
+        p = Path(path)
+        proto = get_protocol(protocol)
+        key = (os.fspath(p.resolve()), repr(proto.to_attrs()))
+        state = _file_state(p)
+        hit = _CACHE.get(key)
+        if hit is not None and hit[0] == state:
+            return hit[1]
+        model = cls(p, proto)
+        _CACHE[key] = (state, model)
+        return model
+
+    # -------------------------------------------------------------- identity
+    def matches(self, material: Material, geometry: Geometry) -> str:
+        """'' if this store holds the material's dimensionless problem, else why not."""
+        if not self.has_protocol:
+            return f"no protocol {self.protocol.name} (has {', '.join(self.protocols)})"
+        if self.foundation != geometry.foundation:
+            return f"foundation {self.foundation}"
+        if geometry.foundation == "bonded" and not _close(self.nu, material.nu):
+            return f"nu {self.nu:g}"
+        if not _close(self.k, material.k):
+            return f"k {self.k:g}"
+        cc = material.creep_compliance()
+        if len(cc.taus) != len(self.taus) or not all(
+                _close(a, b) for a, b in zip(cc.taus + cc.weights, self.taus + self.weights)):
+            return "creep series"
+        return ""
+
+    @property
+    def default_numerics(self) -> bool:
+        from .numerics import Numerics
+        return self.fingerprint == Numerics.resolve().fingerprint
+
+    # -------------------------------------------------------------- interpolation
+    def stencils(self, a_a0, b_a0, rate, a_rtol=1e-3):
+        """Per-axis stencils (order b_a0, a_a0, rate), or None if the point is outside."""
+        x = {"b_a0": b_a0, "a_a0": a_a0, "rate": rate}
+        out = []
+        for ax in self.AXES:
+            tol = math.log1p(a_rtol) if ax == "a_a0" else 1e-9
+            s = _axis_stencil(self.log_grid[ax], math.log(x[ax]), tol)
+            if s is None:
+                return None
+            out.append(s)
+        return out
+
+    def interpolate(self, a_a0, b_a0, rate, a_rtol=1e-3, quantities=QUANTITIES):
+        """{quantity: (ln value, interpolation error, solver error)} at one point, or
+        None if the store does not cover it (outside the grid, or a run of the linear
+        stencil missing / not detached).  Errors are relative (log space)."""
+        st = self.stencils(a_a0, b_a0, rate, a_rtol)
+        if st is None:
+            return None
+        lin = [s[0] for s in st]
+        if not np.isfinite(_contract(self.values["sigma_po"], lin)):
+            return None
+        solver = max(self.solver_err[tuple(i for i, _ in combo)]
+                     for combo in _product(lin) if all(w != 0.0 for _, w in combo))
+        knees = self._knee_errors(st, a_a0, b_a0)
+        out = {}
+        for q in quantities:
+            V = self.values[q]
+            val = _contract(V, lin)
+            if not np.isfinite(val):
+                out[q] = (np.nan, np.nan, np.nan)
+                continue
+            e2 = 0.0
+            for d, (_, quad, t, pair) in enumerate(st):
+                if t is None:
+                    continue              # on a node along this axis
+                e = np.nan
+                if quad is not None:
+                    q_st = list(lin)
+                    q_st[d] = quad
+                    e = abs(_contract(V, q_st) - val)
+                if not np.isfinite(e):    # 2 values, or a quadratic node missing
+                    hi, lo = list(lin), list(lin)
+                    hi[d], lo[d] = [(pair[1], 1.0)], [(pair[0], 1.0)]
+                    e = t * (1.0 - t) * abs(_contract(V, hi) - _contract(V, lo))
+                if q == "sigma_po":
+                    e = max(e, knees[d])
+                e2 += e * e
+            solv = solver * (2.0 if q == "dgamma_eff" else 1.0) if q != "V_c_Sigma0" else 0.0
+            out[q] = (val, INTERP_SAFETY * math.sqrt(e2), solv)
+        return out
+
+    def _knee_errors(self, st, a_a0, b_a0):
+        """Per axis, the error of log-linear interpolation of the elastic bounds (slow E0
+        and fast E_inf, eq. regimes / fastandslow) over the same cell: the viscoelastic
+        curves inherit the bounds' knees at b0, b0inf and b1, which a quadratic through
+        stored values can miss."""
+        from . import theory
+        zeta = float(theory.bonded_zeta(self.nu)) if self.foundation == "bonded" else 1.0
+        out = [0.0, 0.0, 0.0]
+        for d, ax in enumerate(self.AXES[:2]):       # the bounds do not depend on rate
+            _, _, t, pair = st[d]
+            if t is None:
+                continue
+            lo, hi = self.grid[ax][pair[0]], self.grid[ax][pair[1]]
+            xs = np.array([lo, hi, b_a0 if ax == "b_a0" else a_a0])
+            bb, aa = (xs, a_a0) if ax == "b_a0" else (b_a0, xs)
+            e = 0.0
+            for k in (1.0, self.k):
+                f = np.log(np.broadcast_to(theory.pulloff_elastic(bb, aa, k, zeta), (3,)))
+                e = max(e, abs(f[2] - ((1.0 - t) * f[0] + t * f[1])))
+            out[d] = e
+        return out
+
+    def node_index(self, a_a0, b_a0, rate, a_rtol=1e-3):
+        """The grid index (b, a, rate) of a stored node, or None if the point is not one."""
+        st = self.stencils(a_a0, b_a0, rate, a_rtol)
+        if st is None or any(s[2] is not None for s in st):
+            return None
+        return tuple(s[0][0][0] for s in st)
+
+    def rate_curve(self, a_a0, b_a0, a_rtol=1e-3):
+        """(rates, ln sigma_po) of the detached runs at a stored (a_a0, b_a0), or None."""
+        ia = _axis_stencil(self.log_grid["a_a0"], math.log(a_a0), math.log1p(a_rtol))
+        ib = _axis_stencil(self.log_grid["b_a0"], math.log(b_a0), 1e-9)
+        if ia is None or ib is None or ia[2] is not None or ib[2] is not None:
+            return None
+        v = self.values["sigma_po"][ib[0][0][0], ia[0][0][0], :]
+        ok = np.isfinite(v)
+        return self.grid["rate"][ok], v[ok]
+
+
+def _file_state(p):
+    """(mtime, size) of a store file and of its journal (if any): changes when runs are
+    added."""
+    out = []
+    for f in (Path(p), Path(str(p) + ".journal")):
+        try:
+            st = f.stat()
+            out.append((st.st_mtime_ns, st.st_size))
+        except FileNotFoundError:
+            out.append(None)
+    return tuple(out)
+
+
+def _product(stencils):
+    for combo in np.ndindex(*[len(s) for s in stencils]):
+        yield [s[c] for s, c in zip(stencils, combo)]
+
+
+def _close(a, b, rtol=1e-6):
+    if math.isnan(a) and math.isnan(b):
+        return True
+    return math.isclose(a, b, rel_tol=rtol, abs_tol=0.0) or a == b
+
+
+def _load_models(places, protocol):
+    models, skipped = [], []
+    for f in _store_files(places):
+        try:
+            models.append(StoreModel.load(f, protocol))
+        except Exception as e:  # not a store, unreadable: say so and go on
+            skipped.append((f, f"{type(e).__name__}: {e}"))
+    return models, skipped
+
+
+# ---------------------------------------------------------------------------- CSV input
+_COLUMNS = {  # canonical name: (aliases, quantity kind)
+    "b": (("b", "thickness", "layer_thickness"), "length"),
+    "v": (("v", "speed", "velocity", "unloading_speed"), "speed"),
+    "sigma_po": (("sigma_po", "stress", "pulloff_stress", "pull_off_stress"), "stress"),
+    "F_per_L": (("f_per_l", "f/l", "force_per_length", "pulloff_force_per_length"),
+                "force per length"),
+}
+_HEADER = re.compile(r"^\s*(.*?)\s*\[\s*(.*?)\s*\]\s*$")
+
+
+def _canonical(name):
+    n = name.strip().lower().replace(" ", "_")
+    err = n.endswith("_err") or n.endswith("_error")
+    base = re.sub(r"_err(or)?$", "", n)
+    for canon, (aliases, _) in _COLUMNS.items():
+        if base in aliases:
+            return canon + ("_err" if err else "")
+    return None
+
+
+def _read_frame(source, what):
+    import pandas as pd
+    if isinstance(source, pd.DataFrame):
+        return source.copy(), "DataFrame"
+    path = os.fspath(source)
+    try:
+        df = pd.read_csv(path, comment="#", skipinitialspace=True, dtype=str)
+    except FileNotFoundError:
+        raise
+    except Exception as e:
+        raise ValueError(f"{what} {path}: cannot read the CSV: {e}") from None
+    return df, path
+
+
+def _si_columns(df, where, required, optional=()):
+    """Columns 'name [unit]' -> SI floats under canonical names; others kept as they are."""
+    import pandas as pd
+    out, found = {}, {}
+    extra = {}
+    for col in df.columns:
+        col_s = str(col)
+        m = _HEADER.match(col_s)
+        name, unit = (m.group(1), m.group(2)) if m else (col_s.strip(), None)
+        canon = _canonical(name)
+        if canon is None:
+            extra[col_s] = df[col]
+            continue
+        if canon in found:
+            raise ValueError(f"{where}: columns {found[canon]!r} and {col_s!r} both give "
+                             f"{canon}")
+        kind = _COLUMNS[canon.removesuffix("_err")][1]
+        if unit is None:
+            raise ValueError(f"{where}: column {col_s!r} has no unit; write its header as "
+                             f"'{name} [{_example_unit(kind)}]'")
+        factor = unit_factor(unit, kind, f"{where}: column {col_s!r}")
+        vals = []
+        for i, x in enumerate(df[col].tolist()):
+            try:
+                fx = float(x)
+            except (TypeError, ValueError):
+                raise ValueError(f"{where}: column {col_s!r}, row {i + 1}: cannot read "
+                                 f"{x!r} as a number") from None
+            if not math.isfinite(fx) or (fx <= 0 if not canon.endswith("_err") else fx < 0):
+                raise ValueError(f"{where}: column {col_s!r}, row {i + 1}: must be "
+                                 f"{'>= 0' if canon.endswith('_err') else '> 0'}, got {x!r}")
+            vals.append(fx * factor)
+        out[canon] = np.asarray(vals, float)
+        found[canon] = col_s
+    for group in required:
+        if not any(c in out for c in group):
+            names = " or ".join(f"'{c} [{_example_unit(_COLUMNS[c][1])}]'" for c in group)
+            raise ValueError(f"{where}: missing column {names}; found "
+                             f"{', '.join(map(repr, map(str, df.columns))) or 'none'}")
+    both = [g for g in optional if all(c in out for c in g)]
+    if both:
+        raise ValueError(f"{where}: give one of the columns {' / '.join(both[0])}, not both")
+    for c in list(out):
+        if c.endswith("_err") and c.removesuffix("_err") not in out:
+            raise ValueError(f"{where}: column {found[c]!r} without the column "
+                             f"{c.removesuffix('_err')!r} it is the error of")
+    frame = pd.DataFrame(out)
+    for k, v in extra.items():
+        frame[k] = v.values
+    return frame
+
+
+def _example_unit(kind):
+    return {"length": "mm", "speed": "um/s", "stress": "kPa",
+            "force per length": "N/m"}.get(kind, "SI")
+
+
+def read_tests(source):
+    """Test conditions from a CSV (or DataFrame) with columns ``b [unit]`` (layer
+    thickness) and ``v [unit]`` (unloading speed), e.g. ``b [mm]``, ``v [um/s]``; other
+    columns (labels) are kept.  Returns a DataFrame with b (m) and v (m/s).
+
+    A DataFrame with plain columns ``b`` and ``v`` (no units) is taken as SI.
+    """
+    import pandas as pd
+    if isinstance(source, pd.DataFrame) and {"b", "v"} <= set(source.columns):
+        df = source.copy()
+        for c in ("b", "v"):
+            df[c] = [check_real(f"tests: {c}", x, 0.0, lo_open=True) for x in df[c]]
+        return df.reset_index(drop=True)
+    df, where = _read_frame(source, "tests")
+    frame = _si_columns(df, f"tests {where}", required=[("b",), ("v",)])
+    return frame.drop(columns=[c for c in frame.columns
+                               if c in ("sigma_po", "F_per_L", "sigma_po_err", "F_per_L_err")])
+
+
+def read_measurements(source):
+    """Measured pull-off from a CSV (or DataFrame): columns ``b [unit]``, ``v [unit]`` and
+    ``sigma_po [unit]`` (mean stress at pull-off) or ``F_per_L [unit]`` (pull-off force
+    per unit length of the punch), optionally ``sigma_po_err`` / ``F_per_L_err`` (one
+    standard deviation, same kind of unit).  Units: SI prefixes on m, s, min, h, Pa, N, J
+    (``b [mm]``, ``v [um/s]``, ``v [mm/min]``, ``sigma_po [kPa]``, ``F_per_L [N/m]``).
+    Lines starting with ``#`` are comments.  Returns a DataFrame with SI columns b, v and
+    sigma_po or F_per_L (+ errors); other columns are kept.  ValueError naming the column
+    for a missing column, a missing or unknown unit, or a value that is not a positive
+    number."""
+    df, where = _read_frame(source, "measurements")
+    return _si_columns(df, f"measurements {where}", required=[("b",), ("v",),
+                                                               ("sigma_po", "F_per_L")],
+                       optional=[("sigma_po", "F_per_L")])
+
+
+def _measured_stress(meas, geometry):
+    """(sigma_po in Pa, relative error or NaN) of the measurements: F/L = 2 a sigma_po."""
+    if "sigma_po" in meas:
+        s = np.asarray(meas["sigma_po"], float)
+        e = np.asarray(meas["sigma_po_err"], float) if "sigma_po_err" in meas else None
+    else:
+        s = np.asarray(meas["F_per_L"], float) / (2.0 * geometry.a)
+        e = (np.asarray(meas["F_per_L_err"], float) / (2.0 * geometry.a)
+             if "F_per_L_err" in meas else None)
+    rel = e / s if e is not None else np.full(s.shape, np.nan)
+    return s, rel
+
+
+def _tests_frame(tests):
+    import pandas as pd
+    if tests is None:
+        return None
+    if isinstance(tests, (str, os.PathLike)):
+        return read_tests(tests)
+    if isinstance(tests, pd.DataFrame):
+        return read_tests(tests)
+    if isinstance(tests, dict):
+        b, v = np.broadcast_arrays(np.atleast_1d(np.asarray(tests["b"], float)),
+                                   np.atleast_1d(np.asarray(tests["v"], float)))
+        return read_tests(pd.DataFrame({"b": b, "v": v}))
+    rows = list(tests)
+    try:
+        b, v = zip(*rows)
+    except (TypeError, ValueError):
+        raise ValueError("tests must be a CSV path, a DataFrame, {'b': ..., 'v': ...} or a "
+                         "list of (b, v) pairs (m, m/s)") from None
+    return read_tests(pd.DataFrame({"b": np.asarray(b, float), "v": np.asarray(v, float)}))
+
+
+# ------------------------------------------------------------------------------ running
+@contextlib.contextmanager
+def _scheduler(scheduler):
+    """The scheduler to hand to adb.sweep: one local cluster for all its calls if None."""
+    if scheduler is not None:
+        yield scheduler
+        return
+    from distributed import Client, LocalCluster
+    import logging
+
+    from .sweep import BLAS_ENV
+    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                           dashboard_address=None, env=dict(BLAS_ENV),
+                           silence_logs=logging.ERROR)
+    client = Client(cluster)
+    try:
+        yield client
+    finally:
+        client.close()
+        cluster.close()
+
+
+def _compute(material, geometry, points, store, protocol, scheduler, runner, progress):
+    """Run the (b_a0, rate) points at the material's a/a0 into ``store`` (grouped by b so
+    that only these runs are computed); returns the number of runs computed."""
+    from .store import STATUS_MISSING, open_store
+    from .sweep import DEFAULT_RUNNER, resolve_runner, sweep
+    if not points:
+        return 0
+    store = Path(store)
+    store.parent.mkdir(parents=True, exist_ok=True)
+    a_a0 = geometry.a / material.a0
+    nu = material.nu if geometry.foundation == "bonded" else None
+    Sigma0 = material.Sigma0
+    before = 0
+    if store.exists():
+        ds = open_store(store)
+        Sigma0 = float(ds.attrs["Sigma0"])   # sigma_po does not depend on it (docstring)
+        before = int((ds["status"] != STATUS_MISSING).sum())
+    run = resolve_runner(runner if runner is not None else DEFAULT_RUNNER)
+    if not material.is_sls:
+        run = functools.partial(run, material=material.creep_compliance())
+    by_b: dict = {}
+    for b, r in points:
+        by_b.setdefault(b, []).append(r)
+    after = before
+    with _scheduler(scheduler) as sched:
+        for b, rates in by_b.items():
+            ds = sweep(store, a_a0=[a_a0], b_a0=[b], rate=sorted(set(rates)),
+                       protocol=[protocol], k=material.k, Sigma0=Sigma0,
+                       foundation=geometry.foundation, nu=nu, scheduler=sched,
+                       progress=progress, runner=run)
+            after = int((ds["status"] != STATUS_MISSING).sum())
+    return after - before
+
+
+# ------------------------------------------------------------------------------ compare
+@dataclass
+class Comparison:
+    """What :func:`compare` returns.
+
+    dataset : xarray.Dataset over ``test`` (SI values, groups, errors, sources) and
+        ``reference`` (the reference stores' sigma_po_hat at the same b/a0 and rate)
+    table : pandas DataFrame for printing (display units in the column names)
+    computed : number of solver runs made for this comparison
+    store : the per-material store (where computed runs go)
+    fit : a :class:`FitResult` if measurements were fitted
+    measurements : the measurements (SI DataFrame) if given
+    references : the reference stores (:class:`StoreModel`)
+    """
+
+    material: Material
+    geometry: Geometry
+    dataset: object
+    table: object
+    computed: int
+    store: Path
+    skipped: list = field(default_factory=list)
+    fit: object = None
+    measurements: object = None
+    references: list = field(default_factory=list)
+
+    def to_string(self) -> str:
+        lines = [self.material.describe(self.geometry), ""]
+        lines.append(self.table.to_string(index=False))
+        lines.append("")
+        lines.append(_legend(self.dataset))
+        if self.fit is not None:
+            lines += ["", self.fit.to_string()]
+        return "\n".join(lines)
+
+    def __str__(self):
+        return self.to_string()
+
+    def plot(self, path=None, x="auto", ax=None):
+        """sigma_po/sigma0 against b/a0 (or against the speed v) for the material, its
+        elastic bounds, the measurements and the reference stores; saved to ``path``."""
+        return _plot(self, path, x, ax)
+
+
+def _legend(ds):
+    refs = [str(r) for r in ds["reference"].values] if "reference" in ds.dims else []
+    out = ["sigma_po = sigma0 * sigma_po_hat, F/L = 2 a sigma0 sigma_po_hat, dgamma_eff = "
+           "dgamma0 * dgamma_eff_hat; +- = interpolation and solver error (relative); "
+           "regime = slow (E0) / fast (E_inf), eq. regimes"]
+    for i, r in enumerate(refs):
+        out.append(f"ref{i + 1}: {r} (k = {float(ds['ref_k'][i]):g}, a/a0 = "
+                   f"{float(ds['ref_a_a0'][i]):g}), sigma_po_hat at the same b/a0 and rate")
+    computed = int(ds.attrs.get("computed", 0))
+    out.append(f"computed {computed} run(s) into {ds.attrs.get('material_store')}")
+    return "\n".join(out)
+
+
+def _as_inputs(material, geometry, tests):
+    doc_tests = None
+    if isinstance(material, (str, os.PathLike)):
+        material, geo, doc_tests = load_toml(material)
+        geometry = geometry if geometry is not None else geo
+    if not isinstance(material, Material):
+        raise ValueError(f"material must be a Material or a TOML file, got "
+                         f"{type(material).__name__}")
+    if geometry is None:
+        raise ValueError("geometry: give a Geometry(a, foundation) (or a [geometry] table in "
+                         "the material's TOML file)")
+    if not isinstance(geometry, Geometry):
+        raise ValueError(f"geometry must be a Geometry, got {type(geometry).__name__}")
+    t = _tests_frame(tests)
+    return material, geometry, (t if t is not None else doc_tests)
+
+
+def _predict(material, geometry, b, v, *, against=None, store_dir=None,
+             protocol=DEFAULT_PROTOCOL, compute=True, scheduler="serial", a_rtol=1e-3,
+             runner=None, progress=False):
+    """The database prediction for tests (b, v arrays in m, m/s): (groups, dict of lists
+    of ln values / log errors / source, runs computed, per-material store, models,
+    skipped files)."""
+    from .protocol import get_protocol
+    proto = get_protocol(protocol)
+    places = _default_against(against)
+    mstore = material_store_path(material, geometry, store_dir)
+    g = material.groups(geometry, b, v)
+    n = len(g)
+    models, skipped = _load_models(list(places) + ([mstore.parent] if mstore.parent.is_dir()
+                                                   else []), proto)
+    res = _evaluate(material, geometry, g, models, a_rtol)
+    missing = [i for i in range(n) if res["source"][i] == ""]
+    computed = 0
+    if missing and compute:
+        for i in missing:
+            check_real("b/a0 of the test", g["b_a0"][i], 0.0, 1e6, lo_open=True)
+            check_real("rate of the test (v tau/h0)", g["rate"][i], 0.0, 1e8, lo_open=True)
+        pts = [(float(g["b_a0"][i]), float(g["rate"][i])) for i in missing]
+        computed = _compute(material, geometry, pts, mstore, proto, scheduler, runner,
+                            progress)
+        m = StoreModel.load(mstore, proto)
+        res2 = _evaluate(material, geometry, g.iloc[missing].reset_index(drop=True), [m],
+                         a_rtol)
+        for key in res:
+            for j, i in enumerate(missing):
+                res[key][i] = res2[key][j]
+        for i in missing:
+            res["computed_now"][i] = res["source"][i] != ""
+    for i in range(n):
+        if res["source"][i] == "":
+            res["source"][i] = "not covered"
+    return g, res, computed, mstore, models, skipped
+
+
+def _default_against(against):
+    if against is None:
+        d = shipped_data_dir()
+        return [d] if d is not None else []
+    if isinstance(against, (str, os.PathLike)):
+        return [against]
+    return list(against)
+
+
+def _evaluate(material, geometry, g, models, a_rtol):
+    """Best covering store per test: dict of lists (ln values, errors, source)."""
+    n = len(g)
+    res = {f"{q}{s}": [np.nan] * n for q in QUANTITIES for s in ("", "_ierr", "_serr")}
+    res["source"] = [""] * n
+    res["computed_now"] = [False] * n
+    usable = [m for m in models if m.matches(material, geometry) == ""]
+    for i in range(n):
+        best = None
+        for m in usable:
+            r = m.interpolate(g["a_a0"][i], g["b_a0"][i], g["rate"][i], a_rtol)
+            if r is None:
+                continue
+            err = math.hypot(r["sigma_po"][1], r["sigma_po"][2])
+            key = (not m.default_numerics, err)
+            if best is None or key < best[0]:
+                best = (key, m, r)
+        if best is None:
+            continue
+        _, m, r = best
+        for q in QUANTITIES:
+            res[q][i], res[f"{q}_ierr"][i], res[f"{q}_serr"][i] = r[q]
+        res["source"][i] = m.name
+    return res
+
+
+def _references(models, g, mstore, a_rtol):
+    """sigma_po_hat of every reference store (not a per-material one) at the tests'
+    b/a0 and rate, at the store's a/a0 nearest (in log) to the material's."""
+    refs = []
+    for m in models:
+        if m.name.startswith(MATERIAL_PREFIX) or not m.has_protocol:
+            continue
+        a_nodes = m.grid["a_a0"]
+        vals = []
+        a_used = float(a_nodes[np.argmin(np.abs(np.log(a_nodes) - math.log(g["a_a0"][0])))])
+        for i in range(len(g)):
+            r = m.interpolate(a_used, g["b_a0"][i], g["rate"][i], a_rtol,
+                              quantities=("sigma_po",))
+            vals.append(math.exp(r["sigma_po"][0]) if r is not None else np.nan)
+        refs.append((m, a_used, np.asarray(vals)))
+    return refs
+
+
+def compare(material, tests=None, geometry=None, *, against=None, store_dir=None,
+            protocol=DEFAULT_PROTOCOL, compute=True, scheduler="serial", measurements=None,
+            fit=None, a_rtol=1e-3, runner=None, progress=False, figure=None):
+    """Predict the pull-off of ``material`` for ``tests`` from the stored sweeps.
+
+    Parameters
+    ----------
+    material : a :class:`~adhesion_db.materials.Material`, or a TOML file (then
+        ``geometry`` and ``tests`` default to its [geometry] and [tests] tables)
+    tests : test conditions: a CSV file / DataFrame (``b [mm]``, ``v [um/s]``, see
+        :func:`read_tests`), ``{"b": [...], "v": [...]}`` in m and m/s (broadcast), or a
+        list of (b, v) pairs; default: the TOML's tests, else the measurements' (b, v)
+    geometry : :class:`~adhesion_db.materials.Geometry` (punch semi-width a, foundation)
+    against : folder(s) or store file(s) to search (default: the shipped ``data/``);
+        ``store_dir`` is always searched too
+    store_dir : folder of the per-material store where runs no store covers are computed
+        (default :func:`default_store_dir`)
+    protocol : loading protocol of the tests ("T2": unloaded from a fully relaxed contact
+        at delta = h0, the paper's default)
+    compute : run the solver for uncovered tests (else they are NaN, "not covered")
+    scheduler : for adb.sweep: "serial" (default: in this process), None (a local dask
+        cluster of 2 workers for the whole comparison), an address or a Client
+    measurements : a CSV / DataFrame of measured pull-off (:func:`read_measurements`),
+        put beside the prediction
+    fit : parameters to fit to the measurements, e.g. ("dgamma0", "tau") (see
+        :func:`fit_measurements`); None: no fit
+    a_rtol : relative tolerance for a/a0 to count as a stored value
+    runner : the solver function for adb.sweep (default adb.simulate; tests use stand-ins)
+    figure : a file name: :meth:`Comparison.plot` is saved there
+
+    Returns a :class:`Comparison`.
+    """
+    import pandas as pd
+    import xarray as xr
+    material, geometry, tests = _as_inputs(material, geometry, tests)
+    meas = read_measurements(measurements) if measurements is not None else None
+    if tests is None:
+        if meas is None:
+            raise ValueError("tests: give test conditions (b, v) or measurements")
+        tests = meas[["b", "v"]].copy()
+    if len(tests) == 0:
+        raise ValueError("tests: no test conditions given")
+    kw = dict(against=against, store_dir=store_dir, protocol=protocol, compute=compute,
+              scheduler=scheduler, a_rtol=a_rtol, runner=runner, progress=progress)
+    fit_result = None
+    computed = 0
+    if fit:
+        if meas is None:
+            raise ValueError("fit: needs measurements")
+        fit_result = fit_measurements(material, geometry, meas, params=fit, **kw)
+        computed += fit_result.computed
+    g, res, n_run, mstore, models, skipped = _predict(material, geometry, tests["b"].values,
+                                                     tests["v"].values, **kw)
+    computed += n_run
+    for f, why in skipped:
+        warnings.warn(f"compare: skipped {f}: {why}", stacklevel=2)
+    refs = _references(models, g, mstore, a_rtol)
+    ds = _dataset(material, geometry, g, res, refs, protocol)
+    ds.attrs.update(computed=computed, material_store=os.fspath(mstore))
+    if meas is not None:
+        _add_measurements(ds, material, geometry, tests, meas)
+    if fit_result is not None:
+        _, res_f, _, _, _, _ = _predict(fit_result.material, geometry, tests["b"].values,
+                                       tests["v"].values, **{**kw, "compute": False})
+        s = np.exp(np.asarray(res_f["sigma_po"], float)) * fit_result.material.sigma0
+        ds["sigma_po_fitted"] = ("test", s, {"units": "Pa", "long_name":
+                                             "pull-off stress of the fitted material"})
+    for c in tests.columns:
+        if c not in ("b", "v") and c not in ds:
+            ds[c] = ("test", np.asarray(tests[c].astype(str)))
+    table = _table(ds)
+    out = Comparison(material, geometry, ds, table, computed, mstore, skipped, fit_result,
+                     meas, [m for m, _, _ in refs])
+    if figure is not None:
+        out.plot(figure)
+    return out
+
+
+def _dataset(material, geometry, g, res, refs, protocol):
+    import xarray as xr
+    from .protocol import get_protocol
+    n = len(g)
+    L = material.lengths(geometry)
+    arr = lambda key: np.asarray(res[key], float)  # noqa: E731
+    s_hat = np.exp(arr("sigma_po"))
+    s_err = np.hypot(arr("sigma_po_ierr"), arr("sigma_po_serr"))
+    dg_hat = np.exp(arr("dgamma_eff"))
+    vcs = np.exp(arr("V_c_Sigma0"))
+    V_hat = vcs / material.Sigma0
+    d = {
+        "b": (g["b"].values, "m", "layer thickness"),
+        "v": (g["v"].values, "m/s", "unloading speed"),
+        "a_a0": (g["a_a0"].values, "1", "punch semi-width a/a0"),
+        "b_a0": (g["b_a0"].values, "1", "layer thickness b/a0"),
+        "rate": (g["rate"].values, "1", "unloading rate v tau_ref/h0"),
+        "regime_slow": (g["regime_slow"].values.astype(str), "1",
+                        "elastic regime for E0 (eq. regimes)"),
+        "regime_fast": (g["regime_fast"].values.astype(str), "1",
+                        "elastic regime for E_inf (eq. regimes, b0 -> b0inf)"),
+        "sigma_po_hat": (s_hat, "1", "pull-off stress sigma_po/sigma0 (database)"),
+        "sigma_po_hat_err": (s_err, "1", "relative error of sigma_po: interpolation and "
+                                         "solver, in quadrature"),
+        "interp_err": (arr("sigma_po_ierr"), "1", "relative interpolation error estimate "
+                                                  "of sigma_po (0 at a stored run)"),
+        "solver_err": (arr("sigma_po_serr"), "1", "solver's relative error estimate of "
+                                                  "sigma_po (largest of the stencil's runs)"),
+        "sigma_po": (s_hat * material.sigma0, "Pa", "pull-off stress sigma0 sigma_po_hat "
+                                                    "(mean traction P/(2 a L))"),
+        "sigma_po_err": (s_hat * material.sigma0 * s_err, "Pa", "error of sigma_po"),
+        "F_per_L": (2.0 * geometry.a * material.sigma0 * s_hat, "N/m",
+                    "pull-off force per unit length P/L = 2 a sigma0 sigma_po_hat"),
+        "dgamma_eff_hat": (dg_hat, "1", "effective surface energy / dgamma0 (eq. dgeff)"),
+        "dgamma_eff": (dg_hat * material.dgamma0, "J/m^2", "effective surface energy"),
+        "V_c_hat": (V_hat, "1", "crack speed at pull-off V_c tau_ref/h0 (NaN: uniform "
+                                "detachment)"),
+        "V_c": (V_hat * material.h0 / material.tau_ref, "m/s", "crack speed at pull-off"),
+        "bound_slow": (g["bound_slow"].values * material.sigma0, "Pa",
+                       "elastic pull-off with E0 (eq. regimes)"),
+        "bound_fast": (g["bound_fast"].values * material.sigma0, "Pa",
+                       "elastic pull-off with E_inf (eq. fastandslow)"),
+        "source": (np.asarray(res["source"], str), "1", "store the value comes from"),
+        "computed_now": (np.asarray(res["computed_now"], bool), "1",
+                         "True if the run was computed by this comparison"),
+    }
+    ds = xr.Dataset({k: ("test", v, {"units": u, "long_name": ln})
+                     for k, (v, u, ln) in d.items()}, coords={"test": np.arange(n)})
+    if refs:
+        ds = ds.assign_coords(reference=[m.name for m, _, _ in refs])
+        ds["ref_sigma_po_hat"] = (("reference", "test"), np.array([v for _, _, v in refs]),
+                                  {"units": "1", "long_name": "sigma_po/sigma0 of the reference "
+                                   "store at the same b/a0 and rate"})
+        ds["ref_k"] = ("reference", [m.k for m, _, _ in refs], {"units": "1"})
+        ds["ref_Sigma0"] = ("reference", [m.Sigma0 for m, _, _ in refs], {"units": "1"})
+        ds["ref_a_a0"] = ("reference", [a for _, a, _ in refs],
+                          {"units": "1", "long_name": "a/a0 of the reference values"})
+    ds.attrs.update(
+        material=json.dumps({k: v for k, v in material.inputs().items()}, default=list),
+        material_name=material.name, a=geometry.a, foundation=geometry.foundation,
+        protocol=get_protocol(protocol).name, k=material.k, Sigma0=material.Sigma0,
+        sigma0=material.sigma0, dgamma0=material.dgamma0, h0=material.h0,
+        tau_ref=material.tau_ref, **{f"length_{k}": v for k, v in L.items()},
+        formulas="sigma_po = sigma0 sigma_po_hat; F_per_L = 2 a sigma0 sigma_po_hat; "
+                 "dgamma_eff = dgamma0 dgamma_eff_hat; V_c = V_c_hat h0/tau_ref")
+    return ds
+
+
+def _add_measurements(ds, material, geometry, tests, meas):
+    """Measured sigma_po beside the prediction where a test has the measurement's (b, v)."""
+    s, rel = _measured_stress(meas, geometry)
+    mb, mv = np.asarray(meas["b"], float), np.asarray(meas["v"], float)
+    out = np.full(ds.sizes["test"], np.nan)
+    oerr = np.full(ds.sizes["test"], np.nan)
+    for i, (b, v) in enumerate(zip(ds["b"].values, ds["v"].values)):
+        hit = np.nonzero(np.isclose(mb, b, rtol=1e-9) & np.isclose(mv, v, rtol=1e-9))[0]
+        if hit.size:
+            out[i] = np.mean(s[hit])
+            oerr[i] = np.nanmean(rel[hit]) * out[i] if np.isfinite(rel[hit]).any() else np.nan
+    ds["sigma_po_measured"] = ("test", out, {"units": "Pa", "long_name": "measured pull-off "
+                                             "stress (mean of the measurements at this b, v)"})
+    ds["sigma_po_measured_err"] = ("test", oerr, {"units": "Pa"})
+
+
+# ------------------------------------------------------------------------------- table
+_DISPLAY = {"length": [("m", 1.0), ("mm", 1e-3), ("um", 1e-6), ("nm", 1e-9)],
+            "speed": [("m/s", 1.0), ("mm/s", 1e-3), ("um/s", 1e-6), ("nm/s", 1e-9)],
+            "stress": [("MPa", 1e6), ("kPa", 1e3), ("Pa", 1.0)]}
+
+
+def _display_unit(values, kind):
+    v = np.asarray(values, float)
+    v = v[np.isfinite(v) & (v > 0)]
+    if not v.size:
+        return _DISPLAY[kind][0]
+    med = float(np.median(v))
+    for name, f in _DISPLAY[kind]:
+        if med >= f:
+            return name, f
+    return _DISPLAY[kind][-1]
+
+
+def _table(ds):
+    """The pandas table for printing: SI values in display units, one row per test."""
+    import pandas as pd
+    bu, bf = _display_unit(ds["b"].values, "length")
+    vu, vf = _display_unit(ds["v"].values, "speed")
+    su, sf = _display_unit(ds["sigma_po"].values, "stress")
+    cu, cf = _display_unit(ds["V_c"].values, "speed")
+    t = pd.DataFrame({
+        f"b [{bu}]": ds["b"].values / bf,
+        f"v [{vu}]": ds["v"].values / vf,
+        "b/a0": ds["b_a0"].values,
+        "rate": ds["rate"].values,
+        "regime": [f"{a}/{b}" for a, b in zip(ds["regime_slow"].values,
+                                              ds["regime_fast"].values)],
+        "sigma_po_hat": ds["sigma_po_hat"].values,
+        f"sigma_po [{su}]": ds["sigma_po"].values / sf,
+        "+-%": 100.0 * ds["sigma_po_hat_err"].values,
+        "F/L [N/m]": ds["F_per_L"].values,
+        "dg_eff [J/m2]": ds["dgamma_eff"].values,
+        f"V_c [{cu}]": ds["V_c"].values / cf,
+    })
+    if "sigma_po_measured" in ds:
+        t[f"measured [{su}]"] = ds["sigma_po_measured"].values / sf
+        t["meas/pred"] = ds["sigma_po_measured"].values / ds["sigma_po"].values
+    if "sigma_po_fitted" in ds:
+        t[f"fitted [{su}]"] = ds["sigma_po_fitted"].values / sf
+    t["source"] = ds["source"].values
+    if "reference" in ds.dims:
+        for i in range(ds.sizes["reference"]):
+            t[f"ref{i + 1}"] = ds["ref_sigma_po_hat"].values[i]
+    return t.round(4)
+
+
+# ------------------------------------------------------------------------------- figure
+def _plot(cmp: Comparison, path, x, ax):
+    import matplotlib
+    if ax is None:
+        matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+    from . import theory
+    ds, mat, geo = cmp.dataset, cmp.material, cmp.geometry
+    if x == "auto":
+        x = "b" if len(np.unique(ds["b"].values)) >= len(np.unique(ds["v"].values)) else "v"
+    if x not in ("b", "v"):
+        raise ValueError(f"x must be 'auto', 'b' or 'v', got {x!r}")
+    own = ax is None
+    if own:
+        fig, ax = plt.subplots(figsize=(7, 4.8))
+    else:
+        fig = ax.figure
+    z = mat.zeta(geo.foundation)
+    a_a0 = float(ds["a_a0"].values[0])
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    if x == "b":
+        groups = np.unique(ds["v"].values)
+        xb = np.geomspace(min(ds["b_a0"].values.min(), 1.0) / 2,
+                          max(ds["b_a0"].values.max(), 4 / math.pi * a_a0) * 2, 200)
+        slow, fast = theory.pulloff_bounds(xb, a_a0, mat.k, z)
+        ax.plot(xb, slow, "k--", lw=1, label="elastic E0 (slow)")
+        ax.plot(xb, fast, "k-", lw=1, label="elastic E_inf (fast)")
+        for j, v in enumerate(groups):
+            m = ds["v"].values == v
+            c = colors[j % len(colors)]
+            ax.errorbar(ds["b_a0"].values[m], ds["sigma_po_hat"].values[m],
+                        yerr=ds["sigma_po_hat"].values[m] * ds["sigma_po_hat_err"].values[m],
+                        fmt="o-", color=c, ms=6, label=f"{mat.name}: v = {v:.3g} m/s "
+                        f"(r = {float(mat.rate(v)):.3g})")
+            if "sigma_po_measured" in ds:
+                ax.plot(ds["b_a0"].values[m], ds["sigma_po_measured"].values[m] / mat.sigma0,
+                        "s", mfc="none", color=c, ms=8)
+        _plot_references(ax, cmp, x)
+        ax.set_xlabel("b/a0")
+    else:
+        groups = np.unique(ds["b"].values)
+        for j, b in enumerate(groups):
+            m = ds["b"].values == b
+            c = colors[j % len(colors)]
+            order = np.argsort(ds["v"].values[m])
+            ax.errorbar(ds["v"].values[m][order], ds["sigma_po_hat"].values[m][order],
+                        yerr=(ds["sigma_po_hat"].values * ds["sigma_po_hat_err"].values)[m][order],
+                        fmt="o-", color=c, ms=6,
+                        label=f"{mat.name}: b = {b:.3g} m (b/a0 = {b / mat.a0:.3g})")
+            slow, fast = theory.pulloff_bounds(b / mat.a0, a_a0, mat.k, z)
+            ax.axhline(float(slow), color=c, ls="--", lw=0.8)
+            ax.axhline(float(fast), color=c, ls="-", lw=0.8)
+            if "sigma_po_measured" in ds:
+                ax.plot(ds["v"].values[m], ds["sigma_po_measured"].values[m] / mat.sigma0,
+                        "s", mfc="none", color=c, ms=8)
+        _plot_references(ax, cmp, x)
+        ax.set_xlabel("unloading speed v [m/s]")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_ylabel("sigma_po / sigma0")
+    ax.set_title(f"{mat.name}: a/a0 = {a_a0:.3g}, k = {mat.k:.3g}, {geo.foundation}"
+                 + ("  (squares: measured)" if "sigma_po_measured" in ds else ""), fontsize=9)
+    ax.legend(fontsize=7, loc="best")
+    if path is not None:
+        fig.tight_layout()
+        fig.savefig(path, dpi=120)
+        if own:
+            plt.close(fig)
+    return fig
+
+
+def _plot_references(ax, cmp, x):
+    """The reference stores' sigma_po: against b/a0 at each stored rate (x='b'), or
+    against the material's speed of each stored rate at the stored b/a0 nearest to each
+    test thickness (x='v')."""
+    ds, mat = cmp.dataset, cmp.material
+    if "reference" not in ds.dims:
+        return
+    styles = [":", "-.", (0, (5, 2, 1, 2))]
+    for i, m in enumerate(cmp.references):
+        name = m.name
+        a_used = float(ds["ref_a_a0"].values[i])
+        ia = int(np.argmin(np.abs(m.grid["a_a0"] - a_used)))
+        ls = styles[i % len(styles)]
+        V = np.exp(m.values["sigma_po"][:, ia, :])
+        if x == "b":
+            for j, r in enumerate(m.grid["rate"]):
+                ok = np.isfinite(V[:, j])
+                if ok.sum() >= 1:
+                    ax.plot(m.grid["b_a0"][ok], V[ok, j], ls=ls, color="0.5", lw=0.9,
+                            label=f"ref {name} (k={m.k:g}), r = {r:g}" if j in (0, len(
+                                m.grid["rate"]) - 1) else None)
+        else:
+            for bb in np.unique(ds["b_a0"].values):
+                jb = int(np.argmin(np.abs(np.log(m.grid["b_a0"]) - math.log(bb))))
+                ok = np.isfinite(V[jb, :])
+                ax.plot(mat.speed(m.grid["rate"][ok]), V[jb, ok], ls=ls, color="0.5", lw=0.9,
+                        label=f"ref {name} (k={m.k:g}), b/a0 = {m.grid['b_a0'][jb]:g}")
+
+
+# --------------------------------------------------------------------------------- fit
+@dataclass
+class FitResult:
+    """What :func:`fit_measurements` returns.
+
+    params : pandas DataFrame, one row per parameter: nominal, value, se (one standard
+        error), rel_se, status ("fitted", or "held: <why>" for a parameter the data
+        cannot constrain)
+    material : the material with the fitted values
+    points : pandas DataFrame per measurement: b, v, measured and model sigma_po (Pa),
+        residual ln(model/measured), model interpolation error
+    """
+
+    params: object
+    material: Material
+    points: object
+    chi2: float
+    dof: int
+    computed: int
+    notes: list
+
+    def to_string(self) -> str:
+        p = self.params.copy()
+        lines = [f"fit to {len(self.points)} measurements ({self.dof} degrees of freedom, "
+                 f"rms of ln(model/measured) = "
+                 f"{float(np.sqrt(np.mean(self.points['residual'] ** 2))):.3g}):"]
+        for _, r in p.iterrows():
+            u = r["unit"]
+            lines.append(f"  {r['parameter']:8s} = {r['value']:.4g} {u} +- {r['se']:.2g} "
+                         f"({100 * r['rel_se']:.1f} %)   nominal {r['nominal']:.4g} {u}   "
+                         f"[{r['status']}]")
+        lines += [f"  note: {n}" for n in self.notes]
+        return "\n".join(lines)
+
+    def __str__(self):
+        return self.to_string()
+
+
+_FIT_PARAMS = {"dgamma0": "J/m^2", "tau": "s", "k": "1"}
+
+
+def _fit_rates(rates, decades, per_decade):
+    """The rate grid of the fit stores: the measured rates and a log grid aligned on
+    10^(j/per_decade) over [min/10^decades, max 10^decades] (within the solver's range)."""
+    lo = math.log10(min(rates)) - decades
+    hi = math.log10(max(rates)) + decades
+    j0, j1 = math.floor(lo * per_decade), math.ceil(hi * per_decade)
+    grid = [10.0 ** (j / per_decade) for j in range(j0, j1 + 1)]
+    out = sorted(set(float(f"{r:.12g}") for r in list(rates) + grid))
+    return [r for r in out if 1e-6 <= r <= 1e8]
+
+
+def fit_measurements(material, geometry, measurements, params=("dgamma0", "tau"), *,
+                     against=None, store_dir=None, protocol=DEFAULT_PROTOCOL, compute=True,
+                     scheduler="serial", a_rtol=1e-3, runner=None, progress=False,
+                     decades=1.0, per_decade=2, k_factors=(0.5, 2.0), max_rel_se=0.5):
+    """Fit material parameters to measured pull-off stresses with the database as model.
+
+    Model: sigma_po(b, v) = sigma0 sigma_po_hat(a/a0, b/a0, r = v tau/h0; k), the
+    database of the material's per-material store, interpolated along the rate by a
+    monotone cubic (PCHIP) in log-log and along k linearly in ln k.  The store is computed
+    (once; ``compute``) on the measured thicknesses at the material's a/a0 over a rate
+    grid ``decades`` wider than the data on each side, ``per_decade`` rates a decade
+    (plus the measured rates), and for a fit of k also for k * ``k_factors``.
+
+    Parameters (any of):
+
+    * ``dgamma0``: fitted at fixed a0, i.e. sigma0 and h0 scale as sqrt(dgamma0)
+      (the stored grid is in a/a0 and b/a0, which this keeps; in the thin-strip regime,
+      where pull-off depends on E0* dgamma0 and not on sigma0, it is the same as fitting
+      dgamma0 at fixed sigma0; sigma0 itself is constrained only by cohesive-regime data).
+      Slow tests (relaxed plateau) constrain it.
+    * ``tau``: the creep time (all Prony times scaled together); the transition between
+      the slow and fast plateaus constrains it.
+    * ``k``: E0/E_inf (E_inf moves), constrained by the fast plateau.
+
+    Residuals ln(model/measured), weighted by the measurements' relative errors if given
+    (``sigma_po_err`` / ``F_per_L_err``); standard errors s^2 (J^T J)^-1 from the
+    Jacobian in log parameters (s^2 = chi2/dof without errors, max(1, chi2/dof) with).
+    A parameter is "unconstrained" if its relative standard error exceeds ``max_rel_se``
+    or the fit runs into the edge of the stored grid; it is then held at its nominal
+    value, the rest refitted, and an :class:`~adhesion_db.fit.IllPosedFitWarning` issued.
+    Fewer measurements than parameters is refused (ValueError).
+    """
+    from scipy.interpolate import PchipInterpolator
+    from scipy.optimize import least_squares
+
+    from .fit import IllPosedFitWarning
+    from .protocol import get_protocol
+    material, geometry, _ = _as_inputs(material, geometry, None)
+    proto = get_protocol(protocol)
+    if isinstance(params, str):
+        params = [p.strip() for p in params.split(",") if p.strip()]
+    params = list(dict.fromkeys(params))
+    for p in params:
+        if p not in _FIT_PARAMS:
+            raise ValueError(f"params: cannot fit {p!r}; choose among {', '.join(_FIT_PARAMS)}")
+    if not params:
+        raise ValueError("params: give at least one parameter to fit")
+    if "tau" in params and material.k == 1.0:
+        raise ValueError("params: tau cannot be fitted for an elastic layer (k = 1)")
+    decades = check_real("decades", decades, 0.0, 4.0)
+    per_decade = int(check_real("per_decade", per_decade, 1, 10))
+    meas = read_measurements(measurements) if not _is_frame_si(measurements) else measurements
+    y, rel = _measured_stress(meas, geometry)
+    b = np.asarray(meas["b"], float)
+    v = np.asarray(meas["v"], float)
+    n = len(y)
+    if n <= len(params):
+        raise ValueError(f"measurements: {n} points cannot constrain {len(params)} "
+                         f"parameter(s) ({', '.join(params)})")
+    g = material.groups(geometry, b, v)
+    a_a0 = float(g["a_a0"][0])
+    r_nom = np.asarray(g["rate"], float)
+    rates = _fit_rates(r_nom, decades, per_decade)
+    ks = [material.k]
+    if "k" in params:
+        ks = sorted(set([min(1.0, material.k * f) for f in k_factors] + [material.k]))
+    # ---- the database: per-material stores at each k
+    computed, curves = 0, {}
+    for kk in ks:
+        mk = material if kk == material.k else material.replace(k=kk)
+        mstore = material_store_path(mk, geometry, store_dir)
+        have = StoreModel.load(mstore, proto) if _exists(mstore) else None
+        need = [(float(bb), r) for bb in np.unique(g["b_a0"]) for r in rates
+                if have is None or (i := have.node_index(a_a0, bb, r, a_rtol)) is None
+                or have.status[i] == 0]
+        if need:
+            if not compute:
+                raise ValueError(f"fit: the store {mstore} lacks {len(need)} runs of the fit "
+                                 "grid (compute=False)")
+            computed += _compute(mk, geometry, need, mstore, proto, scheduler, runner,
+                                 progress)
+        model = StoreModel.load(mstore, proto)
+        for bb in np.unique(g["b_a0"]):
+            c = model.rate_curve(a_a0, bb, a_rtol)
+            if c is None or len(c[0]) < 2:
+                raise ValueError(f"fit: fewer than 2 detached runs at b/a0 = {bb:.4g}, k = "
+                                 f"{kk:g} in {mstore}")
+            curves[(kk, float(bb))] = (np.log(c[0]), PchipInterpolator(np.log(c[0]), c[1]))
+    bkeys = [float(x) for x in g["b_a0"]]
+    lr_lo = max(curves[(kk, bb)][0][0] for kk in ks for bb in bkeys)
+    lr_hi = min(curves[(kk, bb)][0][-1] for kk in ks for bb in bkeys)
+    lrn = np.log(r_nom)
+    # u = ln(tau/tau0) - ln(s), s = sqrt(dgamma0/dgamma00): all rates move by exp(u)
+    u_lo, u_hi = lr_lo - lrn.min(), lr_hi - lrn.max()
+    if u_lo > 0 or u_hi < 0:
+        raise ValueError("fit: the measured rates are not inside the stored rate grid")
+    lk = np.log(ks)
+
+    def model_ln_sigma(th):
+        """ln sigma_po (Pa) of the measurements for internal parameters ``th`` (a dict):
+        dgamma0 = ln(dgamma0/nominal), u = rate shift ln(tau/tau0) - ln s (only when tau
+        is fitted; else u = -ln s), k = ln(k/nominal)."""
+        ls = 0.5 * th.get("dgamma0", 0.0)          # s = sqrt(dgamma0 ratio): a0 fixed
+        lr = np.clip(lrn + th.get("u", -ls), lr_lo, lr_hi)
+        lkk = math.log(material.k) + th.get("k", 0.0)
+        vals = np.empty(n)
+        for i in range(n):
+            row = [float(curves[(kk, bkeys[i])][1](lr[i])) for kk in ks]
+            vals[i] = np.interp(lkk, lk, row) if len(ks) > 1 else row[0]
+        return math.log(material.sigma0) + ls + vals
+
+    has_err = bool(np.all(np.isfinite(rel) & (rel > 0)))
+    w = rel if has_err else np.ones(n)
+    ly = np.log(y)
+
+    def solve(free):
+        names, lo, hi = [], [], []
+        if "dgamma0" in free:
+            names.append("dgamma0")
+            if "tau" in free:
+                lo.append(-2 * math.log(100.0)), hi.append(2 * math.log(100.0))
+            else:       # the rates move by 1/s: the rate grid bounds dgamma0
+                lo.append(-2 * u_hi), hi.append(-2 * u_lo)
+        if "tau" in free:
+            names.append("u")
+            lo.append(u_lo), hi.append(u_hi)
+        if "k" in free:
+            names.append("k")
+            lo.append(lk[0] - math.log(material.k)), hi.append(lk[-1] - math.log(material.k))
+        lo, hi = np.asarray(lo), np.asarray(hi)
+        x0 = np.clip(np.zeros(len(names)), lo + 1e-6 * (hi - lo), hi - 1e-6 * (hi - lo))
+        fun = lambda th: (model_ln_sigma(dict(zip(names, th))) - ly) / w  # noqa: E731
+        res = least_squares(fun, x0, bounds=(lo, hi), diff_step=1e-4, xtol=1e-10,
+                            ftol=1e-12, gtol=1e-12)
+        dof = n - len(names)
+        chi2 = float(res.fun @ res.fun)
+        s2 = chi2 / dof if dof > 0 else np.inf
+        if has_err:
+            s2 = max(1.0, s2)
+        JtJ = res.jac.T @ res.jac
+        if np.linalg.cond(JtJ) < 1e12:
+            cov = s2 * np.linalg.inv(JtJ)
+        else:
+            cov = np.full((len(names),) * 2, np.inf)
+        # internal -> (ln dgamma0, ln tau, ln k) ratios: ln tau = u + dgamma0/2
+        T = np.eye(len(names))
+        if "u" in names and "dgamma0" in names:
+            T[names.index("u"), names.index("dgamma0")] = 0.5
+        with np.errstate(invalid="ignore"):
+            se = np.sqrt(np.abs(np.diag(T @ cov @ T.T)))
+        public = ["tau" if nm == "u" else nm for nm in names]
+        edge = [p for p, xi, l_, h_ in zip(public, res.x, lo, hi)
+                if min(xi - l_, h_ - xi) < 1e-4 * (h_ - l_)]
+        return dict(names=names, theta=dict(zip(names, res.x)),
+                    x=dict(zip(public, T @ res.x)), se=dict(zip(public, se)), edge=edge,
+                    chi2=chi2, dof=dof)
+
+    free, held = list(params), {}
+    while True:
+        sol = solve(free)
+        bad = {p: ("at the edge of the stored grid (the data would need runs beyond it)"
+                   if p in sol["edge"] else
+                   f"relative standard error {sol['se'][p]:.3g} > {max_rel_se:g}")
+               for p in free if p in sol["edge"] or not sol["se"][p] <= max_rel_se}
+        if not bad:
+            break
+        held.update(bad)
+        free = [p for p in free if p not in bad]
+        if not free:
+            sol = dict(names=[], theta={}, x={}, se={}, edge=[], dof=n,
+                       chi2=float(np.sum(((model_ln_sigma({}) - ly) / w) ** 2)))
+            break
+    if held:
+        warnings.warn("fit_measurements: the data cannot constrain " + "; ".join(
+            f"{p} ({why})" for p, why in held.items()) + " -- held at the nominal value",
+            IllPosedFitWarning, stacklevel=2)
+    import pandas as pd
+    rows, changes = [], {}
+    nominal = {"dgamma0": material.dgamma0, "tau": material.tau_ref, "k": material.k}
+    for p in params:
+        fitted_p = p in sol["x"]
+        val = nominal[p] * math.exp(sol["x"][p]) if fitted_p else nominal[p]
+        rows.append(dict(parameter=p, unit=_FIT_PARAMS[p], nominal=nominal[p], value=val,
+                         se=val * sol["se"][p] if fitted_p else np.nan,
+                         rel_se=sol["se"][p] if fitted_p else np.nan,
+                         status="fitted" if fitted_p else f"held: {held[p]}"))
+        changes[p] = val
+    fitted = _apply_fit(material, changes)
+    notes = []
+    if "dgamma0" in sol["x"]:
+        notes.append(f"dgamma0 is fitted at fixed a0 = {material.a0:.4g} m: sigma0 = "
+                     f"{fitted.sigma0:.4g} Pa and h0 = {fitted.h0:.4g} m scale with "
+                     "sqrt(dgamma0) (sigma0 alone is not constrained)")
+    model = np.exp(model_ln_sigma(sol["theta"]))
+    pts = pd.DataFrame({"b": b, "v": v, "sigma_po_measured": y, "sigma_po_model": model,
+                        "residual": np.log(model / y)})
+    return FitResult(pd.DataFrame(rows), fitted, pts, sol["chi2"], sol["dof"], computed, notes)
+
+
+def _apply_fit(material, changes):
+    d = {}
+    if "k" in changes:
+        d["k"] = changes["k"]
+    if "tau" in changes and material.prony is not None:
+        f = changes["tau"] / material.tau_ref
+        d["prony"] = tuple((t * f, w_) for t, w_ in material.prony)
+        d["tau_ref"] = changes["tau"]
+    elif "tau" in changes and material.tau is not None:
+        d["tau"] = changes["tau"]
+    if "dgamma0" in changes:
+        s = math.sqrt(changes["dgamma0"] / material.dgamma0)
+        d["dgamma0"] = changes["dgamma0"]
+        d["sigma0"] = material.sigma0 * s
+    m = material.replace(**d)
+    return m
+
+
+def _exists(store):
+    return Path(store).exists()
+
+
+def _is_frame_si(x):
+    import pandas as pd
+    return isinstance(x, pd.DataFrame) and "b" in x.columns and "v" in x.columns and (
+        "sigma_po" in x.columns or "F_per_L" in x.columns)
+
+
+# ------------------------------------------------------------------------------ catalog
+def catalog(folder=None):
+    """The stores of ``folder`` (default: the shipped ``data/``) as a pandas DataFrame:
+    file, material (k, Sigma0, foundation, nu, creep), numerics fingerprint and solver
+    version, grid ranges (a_a0, b_a0, rate: min, max, count; protocols), runs by status.
+    A file that is not a readable store gets a row with its ``error``."""
+    import pandas as pd
+
+    from .store import STATUS_NAMES, open_store
+    folder = shipped_data_dir() if folder is None else Path(folder)
+    rows = []
+    if folder is None or not Path(folder).is_dir():
+        raise FileNotFoundError(f"catalog: no folder {folder} (the shipped data/ folder was "
+                                "not found: pass one)")
+    for f in _store_files([folder]):
+        row = {"file": f.name}
+        try:
+            ds = open_store(f)
+            a = ds.attrs
+            try:
+                m = json.loads(a.get("material", "") or "{}")
+            except ValueError:
+                m = {}
+            st = ds["status"].values.ravel()
+            row.update(k=float(a["k"]), Sigma0=float(a["Sigma0"]),
+                       foundation=str(a["foundation"]), nu=float(a.get("nu", math.nan)),
+                       creep=("sls" if len(m.get("taus", [1.0])) == 1
+                              and m.get("taus", [1.0])[0] == 1.0 else
+                              f"prony({len(m.get('taus', []))})"),
+                       numerics=str(a.get("numerics_fingerprint", "")),
+                       solver=str(a.get("solver_version", "")))
+            for ax in ("a_a0", "b_a0", "rate"):
+                c = np.asarray(ds[ax].values, float)
+                row[ax] = (f"{c.min():.4g}..{c.max():.4g} ({c.size})" if c.size > 1 else
+                           f"{c[0]:.4g}" if c.size else "")
+            row["protocols"] = ",".join(str(p) for p in ds["protocol"].values)
+            for i, s in enumerate(STATUS_NAMES):
+                row[s] = int((st == i).sum())
+            row["error"] = ""
+        except Exception as e:
+            row["error"] = f"{type(e).__name__}: {e}"
+        rows.append(row)
+    cols = ["file", "k", "Sigma0", "foundation", "nu", "creep", "numerics", "solver", "a_a0",
+            "b_a0", "rate", "protocols", *STATUS_NAMES, "error"]
+    return pd.DataFrame(rows, columns=cols)
+
+
+# ---------------------------------------------------------------------- command line
+def parse_quantity_list(text, kind, name="value"):
+    """'0.1,0.3,1 mm' or '0.1 mm,300 um' -> floats in SI: a unit after the last number
+    applies to the numbers without one; a list without any unit is SI."""
+    from .materials import parse_quantity
+    items = [x.strip() for x in str(text).split(",") if x.strip()]
+    if not items:
+        raise ValueError(f"{name}: no values given")
+    m = re.match(r"^[-+0-9.eE]+\s*(.*)$", items[-1])
+    unit = m.group(1) if m else ""
+    out = []
+    for x in items:
+        bare = re.fullmatch(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?", x)
+        out.append(parse_quantity(f"{x} {unit}" if bare and unit else x if not bare
+                                  else float(x), kind, name))
+    return out
+
+
+def _quantity_list(kind, name):
+    import argparse
+
+    def parse(text):
+        try:
+            return parse_quantity_list(text, kind, name)
+        except ValueError as e:
+            raise argparse.ArgumentTypeError(str(e)) from None
+    return parse
+
+
+def add_compare_parser(subparsers):
+    """``adhesion-db compare``: a material (TOML) against the stores (and measurements)."""
+    import argparse
+    p = subparsers.add_parser(
+        "compare", help="predict a material's pull-off (SI units) from the stored sweeps",
+        description="Predict the pull-off stress of a material given in SI units (a TOML "
+                    "file with [material] and [geometry]) for test conditions (layer "
+                    "thickness b, unloading speed v) from the stored sweeps, computing "
+                    "(once, into a per-material store) what no store covers; compare with "
+                    "measurements and fit the material's unknowns to them.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--material", required=True, metavar="FILE", help="material TOML file")
+    p.add_argument("--tests", metavar="FILE", help="CSV of tests: 'b [mm]', 'v [um/s]'")
+    p.add_argument("--b", type=_quantity_list("length", "--b"), metavar="LIST",
+                   help="layer thicknesses, e.g. '0.1,0.3,1 mm' (SI if no unit)")
+    p.add_argument("--speed", type=_quantity_list("speed", "--speed"), metavar="LIST",
+                   help="unloading speeds, e.g. '1,10,100 um/s' (all combinations with --b)")
+    p.add_argument("--measurements", metavar="FILE",
+                   help="CSV of measured pull-off: 'b [mm]', 'v [um/s]', 'sigma_po [kPa]' "
+                        "or 'F_per_L [N/m]' (+ optional '*_err')")
+    p.add_argument("--fit", default=None, metavar="PARAMS",
+                   help="parameters to fit to the measurements, comma-separated among "
+                        "dgamma0, tau, k (default with --measurements: dgamma0,tau; 'none': "
+                        "no fit)")
+    p.add_argument("--against", action="append", default=None, metavar="DIR",
+                   help="folder of reference stores (repeatable; default: the shipped data/)")
+    p.add_argument("--store-dir", default=None, metavar="DIR",
+                   help="folder of the per-material store (default: $ADHESION_DB_STORE_DIR "
+                        "or ~/.cache/adhesion_db)")
+    p.add_argument("--protocol", default=DEFAULT_PROTOCOL, help="loading protocol (T1..T6)")
+    p.add_argument("--no-compute", action="store_true",
+                   help="do not run the solver for tests no store covers")
+    p.add_argument("--scheduler", default="serial", metavar="ADDRESS",
+                   help="'serial' (in this process), 'local' (a local dask cluster) or "
+                        "tcp://host:port")
+    p.add_argument("--figure", default=None, metavar="FILE",
+                   help="write the figure (sigma_po against b/a0 or speed) to FILE")
+    p.add_argument("--csv", default=None, metavar="FILE", help="write the table as CSV")
+    p.set_defaults(func=cmd_compare)
+    return p
+
+
+def cmd_compare(args) -> int:
+    material, geometry, toml_tests = load_toml(args.material)
+    if geometry is None:
+        raise ValueError(f"{args.material}: no [geometry] table (a, foundation)")
+    if args.tests and (args.b or args.speed):
+        raise ValueError("--tests: give either --tests or --b/--speed")
+    if bool(args.b) != bool(args.speed):
+        raise ValueError("--b and --speed: give both (all combinations are tested)")
+    tests = None
+    if args.tests:
+        tests = read_tests(args.tests)
+    elif args.b:
+        bb, vv = np.meshgrid(args.b, args.speed, indexing="ij")
+        tests = {"b": bb.ravel(), "v": vv.ravel()}
+    elif toml_tests is not None:
+        tests = toml_tests
+    fit = args.fit
+    if fit is None:
+        fit = "dgamma0,tau" if args.measurements else None
+    if fit in ("none", ""):
+        fit = None
+    sched = None if args.scheduler == "local" else args.scheduler
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        res = compare(material, tests, geometry, against=args.against,
+                      store_dir=args.store_dir, protocol=args.protocol,
+                      compute=not args.no_compute, scheduler=sched,
+                      measurements=args.measurements, fit=fit, figure=args.figure,
+                      progress=None)
+    print(res.to_string())
+    for w in caught:
+        print(f"warning: {w.message}", file=sys.stderr)
+    if args.csv:
+        res.table.to_csv(args.csv, index=False)
+        print(f"table written to {args.csv}")
+    if args.figure:
+        print(f"figure written to {args.figure}")
+    return 0
+
+
+def add_catalog_parser(subparsers):
+    """``adhesion-db catalog [DIR]``: the stores of a folder as a table."""
+    p = subparsers.add_parser(
+        "catalog", help="list the stores of a folder (default: the shipped data/)",
+        description="List the stores of a folder: material, numerics, grid ranges, runs by "
+                    "status.")
+    p.add_argument("folder", nargs="?", default=None, metavar="DIR",
+                   help="folder of stores (default: the shipped data/)")
+    p.add_argument("--csv", action="store_true", help="print as CSV")
+    p.set_defaults(func=cmd_catalog)
+    return p
+
+
+def cmd_catalog(args) -> int:
+    t = catalog(args.folder)
+    if args.csv:
+        print(t.to_csv(index=False), end="")
+    elif t.empty:
+        print(f"no stores in {args.folder or shipped_data_dir()}")
+    else:
+        import pandas as pd
+        with pd.option_context("display.width", 200, "display.max_columns", 50):
+            print(t.to_string(index=False))
+    return 0
