@@ -221,6 +221,7 @@ def _counts(ds) -> dict:
 def describe(path) -> dict:
     """What ``adhesion-db info`` shows, as a dict."""
     from .store import STATUS_FAILED, StoreLock, StoreLocked, open_store, read_journal
+    pending = len(read_journal(path)[0])   # before the store: all of them are in `ds`
     ds = open_store(path)
     protos = [{"protocol": str(p), **{c: float(ds[c].values[i]) for c in
                                       ("delta0", "delta_load", "rate_load", "dwell")}}
@@ -254,7 +255,7 @@ def describe(path) -> dict:
                      "settings": json.loads(a.get("numerics", "{}")),
                      "fields": json.loads(a.get("fields", "[]"))},
         "runs": _counts(ds), "failed": failed, "n_failed_shown": len(failed),
-        "journal_pending": len(read_journal(path)[0]), "locked_by": lock,
+        "journal_pending": pending, "locked_by": lock,
         "provenance": {k: a.get(k) for k in ("created", "updated", "version", "git_commit",
                                              "history")},
     }
