@@ -197,7 +197,7 @@ def _dask(tasks, runner, meta, scheduler, workers):
     if scheduler is None:
         n = 2 if workers is None else check_int("workers", workers, 1, 1024)
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                               dashboard_address=None, env=dict(BLAS_ENV),
+                               dashboard_address="127.0.0.1:0", env=dict(BLAS_ENV),
                                silence_logs=logging.ERROR)
         client = Client(cluster)
     elif isinstance(scheduler, Client):
