@@ -138,8 +138,8 @@ def fig5(ctx, b_list, s, rel):
     ax.set_ylabel(r"pull-off stress $\bar\sigma_{po}/\sigma_0$")
     ax.set_title(f"Pull-off against thickness for the protocols of Table 1 "
                  f"($\\hat r$ = {C.RATE_HISTORY:g}, a/a0 = {C.A_A0})")
-    ax.legend(loc="lower left", ncol=2)
-    ins = ax.inset_axes([0.58, 0.58, 0.39, 0.36])
+    ax.legend(loc="upper right", ncol=2)
+    ins = ax.inset_axes([0.1, 0.09, 0.4, 0.36])
     for j, p in enumerate(C.PROTOCOLS):
         color, ls, m = C.PROTOCOL_STYLE[p]
         ins.plot(b_list, 100 * rel[:, j], ls=ls, marker=m, color=color, mfc="none", lw=0.8,

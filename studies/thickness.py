@@ -82,8 +82,14 @@ def run(ctx):
     key["fit_window"] = (FIT_LO * b0, FIT_HI * b1, int(win.sum()))
     key["slope"] = {f"r={r:g}": C.loglog_slope(b[win], s[win, j]) for j, r in enumerate(rates)}
     key["slope"]["E0 run"] = C.loglog_slope(b[win], e0[win])
+    key["slope"]["Einf run"] = C.loglog_slope(b[win], einf[win])
+    # the fast limit reaches its thin-strip regime only beyond b0inf: the same over [b0inf, b1]
     winf = (b >= b0inf) & (b <= b1)
-    key["slope"]["Einf run [b0inf, b1]"] = C.loglog_slope(b[winf], einf[winf])
+    key["fit_window_fast"] = (b0inf, b1, int(winf.sum()))
+    key["slope_fast"] = {f"r={r:g}": C.loglog_slope(b[winf], s[winf, j])
+                         for j, r in enumerate(rates)}
+    key["slope_fast"]["E0 run"] = C.loglog_slope(b[winf], e0[winf])
+    key["slope_fast"]["Einf run"] = C.loglog_slope(b[winf], einf[winf])
     key["thin_strip_ratio_E0"] = (float(np.nanmin(e0[win] / slow[win])),
                                   float(np.nanmax(e0[win] / slow[win])))
     # half-plane plateau b > 2 b1
@@ -99,12 +105,20 @@ def run(ctx):
                                                   adb.theory.half_plane(C.A_A0, C.K))
         key["halfplane_mean"] = {f"r={r:g}": float(np.nanmean(s[hp, j]))
                                  for j, r in enumerate(rates)}
+        key["halfplane_slope"] = {f"r={r:g}": C.loglog_slope(b[hp], s[hp, j])
+                                  for j, r in enumerate(rates)}
+        key["halfplane_slope"]["E0 run"] = C.loglog_slope(b[hp], e0[hp])
+        key["halfplane_slope"]["Einf run"] = C.loglog_slope(b[hp], einf[hp])
     key["sigma_po"] = s.tolist()
     key["E0"], key["Einf"] = e0.tolist(), einf.tolist()
 
-    rows = [{"series": n, "exponent": v[0], "s.e.": v[1]} for n, v in key["slope"].items()]
-    C.table(f"thin-strip exponent of sigma_po ~ (b/a0)^n, b/a0 in "
-            f"[{FIT_LO * b0:.3g}, {FIT_HI * b1:.3g}] (theory n = -1/2)", rows)
+    rows = [{"series": n, f"n on [{FIT_LO * b0:.3g}, {FIT_HI * b1:.3g}]": v[0], "s.e.": v[1],
+             f"n on [b0inf, b1] = [{b0inf:.3g}, {b1:.3g}]": key["slope_fast"][n][0],
+             "s.e. ": key["slope_fast"][n][1],
+             "n beyond 2 b1": key.get("halfplane_slope", {}).get(n, (math.nan,))[0]}
+            for n, v in key["slope"].items()]
+    C.table("exponent n of sigma_po ~ (b/a0)^n (thin strip: n = -1/2; half plane: n = 0)",
+            rows)
     rows = [{"check": "E0 run <= sigma_po: worst relative margin", "value": key["bound_below_min"]},
             {"check": "sigma_po <= Einf run: worst relative excess", "value": key["bound_above_max"]},
             {"check": "points outside the bounds by > 1 %", "value": key["bound_violations_1pct"]},
@@ -142,7 +156,7 @@ def fig6(ctx, b_list, rates, s, e0, einf):
         if hit:
             ax.plot(b[hit], s[hit, j], "s", ms=11, mfc="none", mec="red", mew=1.4,
                     label="runs of Fig. 7", zorder=5)
-    bb = np.geomspace(min(b.min(), 0.05), max(b.max(), 700.0), 400)
+    bb = np.geomspace(min(b.min() / 1.3, 0.05), max(b.max() * 1.5, 1000.0), 400)
     ax.plot(bb, adb.theory.thin_strip(bb, 1.0), "b--", lw=1.1,
             label=r"very slow: $\sqrt{4/(\pi\, b/a_0)}$ (eq. fastandslow)")
     ax.plot(bb, adb.theory.thin_strip(bb, C.K), "k-", lw=1.1,
@@ -151,17 +165,17 @@ def fig6(ctx, b_list, rates, s, e0, einf):
     hp0, hpi = float(adb.theory.half_plane(C.A_A0)), float(adb.theory.half_plane(C.A_A0, C.K))
     ax.plot(bb[bb > 20], np.full((bb > 20).sum(), hp0), color="b", lw=0.8, ls=":")
     ax.plot(bb[bb > 20], np.full((bb > 20).sum(), hpi), color="k", lw=0.8, ls=":")
-    ax.text(bb[-1], hp0 * 1.03, r"half plane $1/\sqrt{a/a_0}$", ha="right", va="bottom",
+    ax.text(21, hp0 * 0.97, r"half plane $1/\sqrt{a/a_0}$", ha="left", va="top",
             fontsize=7, color="b")
-    ax.text(bb[-1], hpi * 1.03, r"half plane $1/\sqrt{k a/a_0}$", ha="right", va="bottom",
+    ax.text(21, hpi * 1.03, r"half plane $1/\sqrt{k a/a_0}$", ha="left", va="bottom",
             fontsize=7)
     ax.text(bb[0], 1.03, "cohesive strength", fontsize=7, va="bottom", color="0.3")
     for x, lab in ((adb.theory.b0(), "$b_0$"), (adb.theory.b0inf(C.K), r"$b_{0\infty}$"),
                    (adb.theory.b1(C.A_A0), "$b_1$")):
         ax.axvline(float(x), color="0.5", lw=0.8, ls="-.")
-        ax.text(float(x) * 1.06, 0.052, lab, fontsize=9, color="0.25")
+        ax.text(float(x) * 1.06, 1.45, lab, fontsize=9, color="0.25", va="top")
     C.loglog(ax, minor_y=True)
-    ax.set_ylim(0.05, 1.6)
+    ax.set_ylim(0.04, 1.6)
     ax.set_xlim(bb[0], bb[-1])
     ax.set_xlabel(r"layer thickness $b/a_0$")
     ax.set_ylabel(r"pull-off stress $\hat{\bar\sigma}_{po}=\bar\sigma_{po}/\sigma_0$")
