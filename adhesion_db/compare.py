@@ -243,6 +243,7 @@ class StoreModel:
         self.values = {q: np.full(shape, np.nan) for q in QUANTITIES}
         self.solver_err = np.full(shape, np.nan)
         self.status = np.zeros(shape, dtype=int)
+        self.vc_rel_err = np.full(shape, np.nan)
         if self.has_protocol:
             one = ds.sel(protocol=self.protocol.name)
             self.status = one["status"].transpose(*self.AXES).values.astype(int)
@@ -256,6 +257,8 @@ class StoreModel:
                 for q, v in vals.items():
                     v = np.where(ok & (v > 0), v, np.nan)
                     self.values[q] = np.log(v)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                self.vc_rel_err = np.abs(po["V_c_err"].values / po["V_c"].values)
             err = one["error_estimate"].transpose(*self.AXES).values
             self.solver_err = np.where(ok, np.nan_to_num(err, nan=0.0), np.nan)
         self.log_grid = {ax: np.log(self.grid[ax]) for ax in self.AXES}
@@ -343,10 +346,14 @@ class StoreModel:
                     hi, lo = list(lin), list(lin)
                     hi[d], lo[d] = [(pair[1], 1.0)], [(pair[0], 1.0)]
                     e = t * (1.0 - t) * abs(_contract(V, hi) - _contract(V, lo))
-                if q == "sigma_po":
-                    e = max(e, knees[d])
+                if q != "V_c_Sigma0":     # dgamma_eff ~ sigma_po^2: twice the knee
+                    e = max(e, knees[d] * (2.0 if q == "dgamma_eff" else 1.0))
                 e2 += e * e
-            solv = solver * (2.0 if q == "dgamma_eff" else 1.0) if q != "V_c_Sigma0" else 0.0
+            if q == "V_c_Sigma0":          # the crack speed's own uncertainty (analysis)
+                solv = max(self.vc_rel_err[tuple(i for i, _ in combo)]
+                           for combo in _product(lin) if all(w != 0.0 for _, w in combo))
+            else:
+                solv = solver * (2.0 if q == "dgamma_eff" else 1.0)
             out[q] = (val, INTERP_SAFETY * math.sqrt(e2), solv)
         return out
 
@@ -808,7 +815,8 @@ def _references(models, g, mstore, a_rtol):
 
 def compare(material, tests=None, geometry=None, *, against=None, store_dir=None,
             protocol=DEFAULT_PROTOCOL, compute=True, scheduler="serial", measurements=None,
-            fit=None, a_rtol=1e-3, runner=None, progress=False, figure=None):
+            fit=None, fit_options=None, a_rtol=1e-3, runner=None, progress=False,
+            figure=None):
     """Predict the pull-off of ``material`` for ``tests`` from the stored sweeps.
 
     Parameters
@@ -831,7 +839,9 @@ def compare(material, tests=None, geometry=None, *, against=None, store_dir=None
     measurements : a CSV / DataFrame of measured pull-off (:func:`read_measurements`),
         put beside the prediction
     fit : parameters to fit to the measurements, e.g. ("dgamma0", "tau") (see
-        :func:`fit_measurements`); None: no fit
+        :func:`fit_measurements`); None: no fit.  The fitted material's prediction is
+        added as ``sigma_po_fitted``.
+    fit_options : dict of further arguments of :func:`fit_measurements` (e.g. a0="free")
     a_rtol : relative tolerance for a/a0 to count as a stored value
     runner : the solver function for adb.sweep (default adb.simulate; tests use stand-ins)
     figure : a file name: :meth:`Comparison.plot` is saved there
@@ -855,7 +865,8 @@ def compare(material, tests=None, geometry=None, *, against=None, store_dir=None
     if fit:
         if meas is None:
             raise ValueError("fit: needs measurements")
-        fit_result = fit_measurements(material, geometry, meas, params=fit, **kw)
+        fit_result = fit_measurements(material, geometry, meas, params=fit, **kw,
+                                      **(fit_options or {}))
         computed += fit_result.computed
     g, res, n_run, mstore, models, skipped = _predict(material, geometry, tests["b"].values,
                                                      tests["v"].values, **kw)
@@ -868,8 +879,9 @@ def compare(material, tests=None, geometry=None, *, against=None, store_dir=None
     if meas is not None:
         _add_measurements(ds, material, geometry, tests, meas)
     if fit_result is not None:
-        _, res_f, _, _, _, _ = _predict(fit_result.material, geometry, tests["b"].values,
-                                       tests["v"].values, **{**kw, "compute": False})
+        _, res_f, n_fit, _, _, _ = _predict(fit_result.material, geometry, tests["b"].values,
+                                            tests["v"].values, **kw)
+        computed += n_fit
         s = np.exp(np.asarray(res_f["sigma_po"], float)) * fit_result.material.sigma0
         ds["sigma_po_fitted"] = ("test", s, {"units": "Pa", "long_name":
                                              "pull-off stress of the fitted material"})
@@ -919,8 +931,13 @@ def _dataset(material, geometry, g, res, refs, protocol):
                     "pull-off force per unit length P/L = 2 a sigma0 sigma_po_hat"),
         "dgamma_eff_hat": (dg_hat, "1", "effective surface energy / dgamma0 (eq. dgeff)"),
         "dgamma_eff": (dg_hat * material.dgamma0, "J/m^2", "effective surface energy"),
+        "dgamma_eff_hat_err": (np.hypot(arr("dgamma_eff_ierr"), arr("dgamma_eff_serr")), "1",
+                               "relative error of dgamma_eff (interpolation and solver)"),
         "V_c_hat": (V_hat, "1", "crack speed at pull-off V_c tau_ref/h0 (NaN: uniform "
                                 "detachment)"),
+        "V_c_hat_err": (np.hypot(arr("V_c_Sigma0_ierr"), arr("V_c_Sigma0_serr")), "1",
+                        "relative error of V_c (interpolation and the V_c fit of "
+                        "adb.pulloff; rough: V_c is the noisiest output)"),
         "V_c": (V_hat * material.h0 / material.tau_ref, "m/s", "crack speed at pull-off"),
         "bound_slow": (g["bound_slow"].values * material.sigma0, "Pa",
                        "elastic pull-off with E0 (eq. regimes)"),
@@ -1124,9 +1141,10 @@ def _plot_references(ax, cmp, x):
 class FitResult:
     """What :func:`fit_measurements` returns.
 
-    params : pandas DataFrame, one row per parameter: nominal, value, se (one standard
-        error), rel_se, status ("fitted", or "held: <why>" for a parameter the data
-        cannot constrain)
+    params : pandas DataFrame, one row per parameter: nominal, value, se (linearised
+        standard error), rel_se, lo68/hi68 (68 % profile-likelihood interval; NaN: not
+        reached inside the parameter bounds), status ("fitted", or "held: <why>" for a
+        parameter the data cannot constrain)
     material : the material with the fitted values
     points : pandas DataFrame per measurement: b, v, measured and model sigma_po (Pa),
         residual ln(model/measured), model interpolation error
@@ -1148,7 +1166,8 @@ class FitResult:
         for _, r in p.iterrows():
             u = r["unit"]
             lines.append(f"  {r['parameter']:8s} = {r['value']:.4g} {u} +- {r['se']:.2g} "
-                         f"({100 * r['rel_se']:.1f} %)   nominal {r['nominal']:.4g} {u}   "
+                         f"({100 * r['rel_se']:.1f} %), 68 % profile [{r['lo68']:.4g}, "
+                         f"{r['hi68']:.4g}]   nominal {r['nominal']:.4g} {u}   "
                          f"[{r['status']}]")
         lines += [f"  note: {n}" for n in self.notes]
         return "\n".join(lines)
@@ -1157,51 +1176,56 @@ class FitResult:
         return self.to_string()
 
 
-_FIT_PARAMS = {"dgamma0": "J/m^2", "tau": "s", "k": "1"}
+_FIT_PARAMS = {"dgamma0": "J/m^2", "sigma0": "Pa", "tau": "s", "k": "1"}
 
 
 def _fit_rates(rates, decades, per_decade):
-    """The rate grid of the fit stores: the measured rates and a log grid aligned on
-    10^(j/per_decade) over [min/10^decades, max 10^decades] (within the solver's range)."""
+    """The rate grid of the fit stores: 10^(j/per_decade) over [min/10^decades,
+    max 10^decades] (aligned, so that grids of several fits share runs; within the
+    solver's range)."""
     lo = math.log10(min(rates)) - decades
     hi = math.log10(max(rates)) + decades
     j0, j1 = math.floor(lo * per_decade), math.ceil(hi * per_decade)
-    grid = [10.0 ** (j / per_decade) for j in range(j0, j1 + 1)]
-    out = sorted(set(float(f"{r:.12g}") for r in list(rates) + grid))
-    return [r for r in out if 1e-6 <= r <= 1e8]
+    return [float(f"{10.0 ** (j / per_decade):.12g}") for j in range(j0, j1 + 1)
+            if 1e-6 <= 10.0 ** (j / per_decade) <= 1e8]
 
 
 def fit_measurements(material, geometry, measurements, params=("dgamma0", "tau"), *,
-                     against=None, store_dir=None, protocol=DEFAULT_PROTOCOL, compute=True,
-                     scheduler="serial", a_rtol=1e-3, runner=None, progress=False,
-                     decades=1.0, per_decade=2, k_factors=(0.5, 2.0), max_rel_se=0.5):
+                     a0="fixed", against=None, store_dir=None, protocol=DEFAULT_PROTOCOL,
+                     compute=True, scheduler="serial", a_rtol=1e-3, runner=None,
+                     progress=False, decades=0.5, per_decade=2, slices=1,
+                     k_factors=(0.5, 2.0), max_rel_se=0.5, max_extensions=3):
     """Fit material parameters to measured pull-off stresses with the database as model.
 
-    Model: sigma_po(b, v) = sigma0 sigma_po_hat(a/a0, b/a0, r = v tau/h0; k), the
-    database of the material's per-material store, interpolated along the rate by a
-    monotone cubic (PCHIP) in log-log and along k linearly in ln k.  The store is computed
-    (once; ``compute``) on the measured thicknesses at the material's a/a0 over a rate
-    grid ``decades`` wider than the data on each side, ``per_decade`` rates a decade
-    (plus the measured rates), and for a fit of k also for k * ``k_factors``.
+    Model: sigma_po(b, v) = sigma0 sigma_po_hat(a/a0, b/a0, r = v tau/h0; k) from the
+    material's per-material store, interpolated along the rate by a monotone cubic (PCHIP)
+    in log-log, along a0 (``a0="free"``) and k linearly in the logs.  The runs it needs
+    are computed once (``compute``): at the measured thicknesses, on a rate grid of
+    ``per_decade`` rates a decade reaching ``decades`` beyond the data, for
+    ``a0="free"`` on 2 ``slices`` + 1 values of a0 (factors sqrt2 apart) and for a fit of
+    k at k * ``k_factors``.  A fit that runs into the edge of that grid extends it (up to
+    ``max_extensions`` times) and is redone.
 
-    Parameters (any of):
+    Parameters that can be fitted (``params``; the others keep their nominal values):
 
-    * ``dgamma0``: fitted at fixed a0, i.e. sigma0 and h0 scale as sqrt(dgamma0)
-      (the stored grid is in a/a0 and b/a0, which this keeps; in the thin-strip regime,
-      where pull-off depends on E0* dgamma0 and not on sigma0, it is the same as fitting
-      dgamma0 at fixed sigma0; sigma0 itself is constrained only by cohesive-regime data).
-      Slow tests (relaxed plateau) constrain it.
-    * ``tau``: the creep time (all Prony times scaled together); the transition between
-      the slow and fast plateaus constrains it.
+    * ``dgamma0``: constrained by slow tests (relaxed thin-strip plateau, where
+      sigma_po = sqrt(2 E0* dgamma0/b)).  With ``a0="fixed"`` (default, cheap: one slice)
+      it moves at fixed a0, i.e. sigma0 and h0 follow as sqrt(dgamma0): exact where the
+      pull-off depends on E0* dgamma0 alone (thin strip), biased by tests in the cohesive
+      regime (b < b0, where sigma_po = sigma0).  ``a0="free"`` keeps sigma0 (a0 and h0
+      move with dgamma0).
+    * ``sigma0`` (only with ``a0="free"``): constrained by cohesive tests (b < b0).
+    * ``tau``: the creep time (all Prony times together), constrained by the transition
+      between the slow and fast plateaus.
     * ``k``: E0/E_inf (E_inf moves), constrained by the fast plateau.
 
     Residuals ln(model/measured), weighted by the measurements' relative errors if given
-    (``sigma_po_err`` / ``F_per_L_err``); standard errors s^2 (J^T J)^-1 from the
-    Jacobian in log parameters (s^2 = chi2/dof without errors, max(1, chi2/dof) with).
-    A parameter is "unconstrained" if its relative standard error exceeds ``max_rel_se``
-    or the fit runs into the edge of the stored grid; it is then held at its nominal
-    value, the rest refitted, and an :class:`~adhesion_db.fit.IllPosedFitWarning` issued.
-    Fewer measurements than parameters is refused (ValueError).
+    (``sigma_po_err`` / ``F_per_L_err``); standard errors s^2 (J^T J)^-1 from the Jacobian
+    in log parameters (s^2 = chi2/dof without errors, max(1, chi2/dof) with).  A parameter
+    is unconstrained if its relative standard error exceeds ``max_rel_se`` or the fit
+    stays at the edge of the grid; it is then held at its nominal value, the others are
+    refitted, and an :class:`~adhesion_db.fit.IllPosedFitWarning` is issued.  Fewer
+    measurements than parameters is refused (ValueError).
     """
     from scipy.interpolate import PchipInterpolator
     from scipy.optimize import least_squares
@@ -1218,129 +1242,192 @@ def fit_measurements(material, geometry, measurements, params=("dgamma0", "tau")
             raise ValueError(f"params: cannot fit {p!r}; choose among {', '.join(_FIT_PARAMS)}")
     if not params:
         raise ValueError("params: give at least one parameter to fit")
+    if a0 not in ("fixed", "free"):
+        raise ValueError(f"a0 must be 'fixed' or 'free', got {a0!r}")
+    if a0 == "fixed" and "sigma0" in params:
+        raise ValueError("params: sigma0 moves a0; fit it with a0='free' (with a0='fixed' "
+                         "sigma0 follows dgamma0 as sqrt(dgamma0))")
     if "tau" in params and material.k == 1.0:
         raise ValueError("params: tau cannot be fitted for an elastic layer (k = 1)")
     decades = check_real("decades", decades, 0.0, 4.0)
     per_decade = int(check_real("per_decade", per_decade, 1, 10))
-    meas = read_measurements(measurements) if not _is_frame_si(measurements) else measurements
+    slices = int(check_real("slices", slices, 0, 8))
+    meas = measurements if _is_frame_si(measurements) else read_measurements(measurements)
     y, rel = _measured_stress(meas, geometry)
-    b = np.asarray(meas["b"], float)
-    v = np.asarray(meas["v"], float)
+    b, v = np.asarray(meas["b"], float), np.asarray(meas["v"], float)
     n = len(y)
     if n <= len(params):
         raise ValueError(f"measurements: {n} points cannot constrain {len(params)} "
                          f"parameter(s) ({', '.join(params)})")
     g = material.groups(geometry, b, v)
-    a_a0 = float(g["a_a0"][0])
-    r_nom = np.asarray(g["rate"], float)
-    rates = _fit_rates(r_nom, decades, per_decade)
+    A = float(g["a_a0"][0])
+    B = np.asarray(g["b_a0"], float)
+    lrn = np.log(np.asarray(g["rate"], float))
     ks = [material.k]
     if "k" in params:
         ks = sorted(set([min(1.0, material.k * f) for f in k_factors] + [material.k]))
-    # ---- the database: per-material stores at each k
-    computed, curves = 0, {}
-    for kk in ks:
-        mk = material if kk == material.k else material.replace(k=kk)
-        mstore = material_store_path(mk, geometry, store_dir)
-        have = StoreModel.load(mstore, proto) if _exists(mstore) else None
-        need = [(float(bb), r) for bb in np.unique(g["b_a0"]) for r in rates
-                if have is None or (i := have.node_index(a_a0, bb, r, a_rtol)) is None
-                or have.status[i] == 0]
-        if need:
-            if not compute:
-                raise ValueError(f"fit: the store {mstore} lacks {len(need)} runs of the fit "
-                                 "grid (compute=False)")
-            computed += _compute(mk, geometry, need, mstore, proto, scheduler, runner,
-                                 progress)
-        model = StoreModel.load(mstore, proto)
-        for bb in np.unique(g["b_a0"]):
-            c = model.rate_curve(a_a0, bb, a_rtol)
-            if c is None or len(c[0]) < 2:
-                raise ValueError(f"fit: fewer than 2 detached runs at b/a0 = {bb:.4g}, k = "
-                                 f"{kk:g} in {mstore}")
-            curves[(kk, float(bb))] = (np.log(c[0]), PchipInterpolator(np.log(c[0]), c[1]))
-    bkeys = [float(x) for x in g["b_a0"]]
-    lr_lo = max(curves[(kk, bb)][0][0] for kk in ks for bb in bkeys)
-    lr_hi = min(curves[(kk, bb)][0][-1] for kk in ks for bb in bkeys)
-    lrn = np.log(r_nom)
-    # u = ln(tau/tau0) - ln(s), s = sqrt(dgamma0/dgamma00): all rates move by exp(u)
-    u_lo, u_hi = lr_lo - lrn.min(), lr_hi - lrn.max()
-    if u_lo > 0 or u_hi < 0:
-        raise ValueError("fit: the measured rates are not inside the stored rate grid")
     lk = np.log(ks)
+    grid = {"la": [0.0] if a0 == "fixed" else
+            [0.5 * j * math.log(2.0) for j in range(-slices, slices + 1)],
+            "decades": decades}
+    computed = 0
+    curves = {}
 
-    def model_ln_sigma(th):
-        """ln sigma_po (Pa) of the measurements for internal parameters ``th`` (a dict):
-        dgamma0 = ln(dgamma0/nominal), u = rate shift ln(tau/tau0) - ln s (only when tau
-        is fitted; else u = -ln s), k = ln(k/nominal)."""
-        ls = 0.5 * th.get("dgamma0", 0.0)          # s = sqrt(dgamma0 ratio): a0 fixed
-        lr = np.clip(lrn + th.get("u", -ls), lr_lo, lr_hi)
+    def build():
+        """Compute what the grid lacks and (re)build the PCHIP curves."""
+        nonlocal computed
+        la = grid["la"]
+        lr_need = (lrn.min() - max(la) - grid["decades"] * math.log(10.0),
+                   lrn.max() - min(la) + grid["decades"] * math.log(10.0))
+        rates = _fit_rates(np.exp(lr_need), 0.0, per_decade)
+        for kk in ks:
+            mk = material if kk == material.k else material.replace(k=kk)
+            mstore = material_store_path(mk, geometry, store_dir)
+            for lj in la:
+                ms = mk if lj == 0.0 else mk.replace(dgamma0=mk.dgamma0 * math.exp(lj))
+                have = StoreModel.load(mstore, proto) if _exists(mstore) else None
+                need = [(float(bb), r) for bb in np.unique(B * math.exp(-lj)) for r in rates
+                        if have is None
+                        or (i := have.node_index(A * math.exp(-lj), bb, r, a_rtol)) is None
+                        or have.status[i] == 0]
+                if need:
+                    if not compute:
+                        raise ValueError(f"fit: the store {mstore} lacks {len(need)} runs of "
+                                         "the fit grid (compute=False)")
+                    computed += _compute(ms, geometry, need, mstore, proto, scheduler,
+                                         runner, progress)
+                model = StoreModel.load(mstore, proto)
+                for i_b, bb in enumerate(B):
+                    key = (kk, lj, float(bb))
+                    if key in curves:
+                        continue
+                    c = model.rate_curve(A * math.exp(-lj), bb * math.exp(-lj), a_rtol)
+                    if c is None or len(c[0]) < 2:
+                        raise ValueError(f"fit: fewer than 2 detached runs at b/a0 = "
+                                         f"{bb * math.exp(-lj):.4g}, a/a0 = "
+                                         f"{A * math.exp(-lj):.4g}, k = {kk:g} in {mstore}")
+                    curves[key] = (np.log(c[0]), PchipInterpolator(np.log(c[0]), c[1]))
+
+    def internal(th):
+        """(ln a0 ratio, ln sigma0 ratio, rate shifts) of public log parameters ``th``."""
+        lg = th.get("dgamma0", 0.0)
+        ls = 0.5 * lg if a0 == "fixed" else th.get("sigma0", 0.0)
+        la = lg - 2.0 * ls                       # a0 ~ dgamma0/sigma0^2
+        lh = lg - ls                             # h0 ~ dgamma0/sigma0
+        return la, ls, th.get("tau", 0.0) - lh
+
+    def model_ln_sigma(th, report=None):
+        la, ls, u = internal(th)
+        nodes = grid["la"]
+        lac = min(max(la, nodes[0]), nodes[-1])
+        lr_lo = max(c[0][0] for c in curves.values())
+        lr_hi = min(c[0][-1] for c in curves.values())
+        lr = lrn + u                       # the dimensionless rates v tau/h0
+        lr_c = np.clip(lr, lr_lo, lr_hi)
         lkk = math.log(material.k) + th.get("k", 0.0)
-        vals = np.empty(n)
+        out = np.empty(n)
         for i in range(n):
-            row = [float(curves[(kk, bkeys[i])][1](lr[i])) for kk in ks]
-            vals[i] = np.interp(lkk, lk, row) if len(ks) > 1 else row[0]
-        return math.log(material.sigma0) + ls + vals
+            per_k = []
+            for kk in ks:
+                per_a = [float(curves[(kk, lj, float(B[i]))][1](lr_c[i])) for lj in nodes]
+                per_k.append(_smooth(nodes, per_a, lac))
+            out[i] = _smooth(lk, per_k, lkk)
+        if report is not None:
+            report["clipped"] = bool(la != lac or np.any(lr != lr_c))
+            report["la"] = la
+        return math.log(material.sigma0) + ls + out
 
     has_err = bool(np.all(np.isfinite(rel) & (rel > 0)))
     w = rel if has_err else np.ones(n)
     ly = np.log(y)
 
+    def bounds(free):
+        lo = [lk[0] - math.log(material.k) if p == "k" else -math.log(100.0) for p in free]
+        hi = [lk[-1] - math.log(material.k) if p == "k" else math.log(100.0) for p in free]
+        return lo, hi
+
+    def fit_free(free, fixed, x0):
+        lo, hi = bounds(free)
+        fun = lambda th: (model_ln_sigma({**fixed, **dict(zip(free, th))}) - ly) / w  # noqa
+        return least_squares(fun, np.clip(x0, lo, hi), bounds=(lo, hi), diff_step=1e-4,
+                             xtol=1e-10, ftol=1e-12, gtol=1e-12)
+
+    def profile(free, sol, p):
+        """The 68 % profile-likelihood interval of the log parameter p: where
+        (chi2 - chi2_min)/s^2 = 1, the others refitted (wider than the linearised SE
+        when the chi2 valley is curved)."""
+        others = [q for q in free if q != p]
+        th0 = sol["theta"]
+        lo_b, hi_b = bounds([p])
+        out = []
+        for sign in (-1.0, 1.0):
+            step = max(sol["se"][p], 0.02) if np.isfinite(sol["se"][p]) else 0.1
+            x_prev, d_prev, found = th0[p], 0.0, np.nan
+            for _ in range(40):
+                x = min(max(x_prev + sign * step, lo_b[0]), hi_b[0])
+                if others:
+                    r = fit_free(others, {p: x}, [th0[q] for q in others])
+                    c2 = float(r.fun @ r.fun)
+                else:
+                    rr = (model_ln_sigma({p: x}) - ly) / w
+                    c2 = float(rr @ rr)
+                d = (c2 - sol["chi2"]) / sol["s2"]
+                if d >= 1.0:
+                    found = x_prev + (1.0 - d_prev) / (d - d_prev) * (x - x_prev)
+                    break
+                if x in (lo_b[0], hi_b[0]):
+                    break
+                x_prev, d_prev = x, d
+                step *= 1.5
+            out.append(found)
+        return out
+
     def solve(free):
-        names, lo, hi = [], [], []
-        if "dgamma0" in free:
-            names.append("dgamma0")
-            if "tau" in free:
-                lo.append(-2 * math.log(100.0)), hi.append(2 * math.log(100.0))
-            else:       # the rates move by 1/s: the rate grid bounds dgamma0
-                lo.append(-2 * u_hi), hi.append(-2 * u_lo)
-        if "tau" in free:
-            names.append("u")
-            lo.append(u_lo), hi.append(u_hi)
-        if "k" in free:
-            names.append("k")
-            lo.append(lk[0] - math.log(material.k)), hi.append(lk[-1] - math.log(material.k))
-        lo, hi = np.asarray(lo), np.asarray(hi)
-        x0 = np.clip(np.zeros(len(names)), lo + 1e-6 * (hi - lo), hi - 1e-6 * (hi - lo))
-        fun = lambda th: (model_ln_sigma(dict(zip(names, th))) - ly) / w  # noqa: E731
-        res = least_squares(fun, x0, bounds=(lo, hi), diff_step=1e-4, xtol=1e-10,
-                            ftol=1e-12, gtol=1e-12)
-        dof = n - len(names)
+        lo, hi = bounds(free)
+        res = fit_free(free, {}, np.zeros(len(free)))
+        dof = n - len(free)
         chi2 = float(res.fun @ res.fun)
         s2 = chi2 / dof if dof > 0 else np.inf
         if has_err:
             s2 = max(1.0, s2)
         JtJ = res.jac.T @ res.jac
-        if np.linalg.cond(JtJ) < 1e12:
-            cov = s2 * np.linalg.inv(JtJ)
-        else:
-            cov = np.full((len(names),) * 2, np.inf)
-        # internal -> (ln dgamma0, ln tau, ln k) ratios: ln tau = u + dgamma0/2
-        T = np.eye(len(names))
-        if "u" in names and "dgamma0" in names:
-            T[names.index("u"), names.index("dgamma0")] = 0.5
-        with np.errstate(invalid="ignore"):
-            se = np.sqrt(np.abs(np.diag(T @ cov @ T.T)))
-        public = ["tau" if nm == "u" else nm for nm in names]
-        edge = [p for p, xi, l_, h_ in zip(public, res.x, lo, hi)
-                if min(xi - l_, h_ - xi) < 1e-4 * (h_ - l_)]
-        return dict(names=names, theta=dict(zip(names, res.x)),
-                    x=dict(zip(public, T @ res.x)), se=dict(zip(public, se)), edge=edge,
-                    chi2=chi2, dof=dof)
+        cov = (s2 * np.linalg.inv(JtJ) if np.linalg.cond(JtJ) < 1e12 else
+               np.full((len(free),) * 2, np.inf))
+        th = dict(zip(free, res.x))
+        rep = {}
+        model_ln_sigma(th, rep)
+        la = rep["la"]
+        edge_a = la < grid["la"][0] - 1e-9 or la > grid["la"][-1] + 1e-9
+        return dict(theta=th, se=dict(zip(free, np.sqrt(np.abs(np.diag(cov))))),
+                    chi2=chi2, dof=dof, s2=s2, clipped=rep["clipped"], edge_a=edge_a, la=la)
 
+    build()
     free, held = list(params), {}
+    extensions = 0
     while True:
         sol = solve(free)
-        bad = {p: ("at the edge of the stored grid (the data would need runs beyond it)"
-                   if p in sol["edge"] else
-                   f"relative standard error {sol['se'][p]:.3g} > {max_rel_se:g}")
-               for p in free if p in sol["edge"] or not sol["se"][p] <= max_rel_se}
+        if sol["clipped"] and compute and extensions < max_extensions and free:
+            extensions += 1             # the optimum wants runs beyond the grid: extend it
+            if sol["edge_a"]:
+                step = 0.5 * math.log(2.0)
+                la = grid["la"]
+                grid["la"] = ([la[0] - step] + la) if sol["la"] < la[0] else (la + [la[-1] + step])
+            else:
+                grid["decades"] += 1.0
+            build()
+            continue
+        moving = [p for p in free if p != "k"]
+        bad = {p: f"relative standard error {sol['se'][p]:.3g} > {max_rel_se:g}"
+               for p in free if not sol["se"][p] <= max_rel_se}
+        if sol["clipped"]:
+            bad.update({p: "at the edge of the stored grid (runs beyond it would be needed)"
+                        for p in moving if p not in bad})
         if not bad:
             break
         held.update(bad)
         free = [p for p in free if p not in bad]
         if not free:
-            sol = dict(names=[], theta={}, x={}, se={}, edge=[], dof=n,
+            sol = dict(theta={}, se={}, dof=n, s2=1.0,
                        chi2=float(np.sum(((model_ln_sigma({}) - ly) / w) ** 2)))
             break
     if held:
@@ -1348,44 +1435,56 @@ def fit_measurements(material, geometry, measurements, params=("dgamma0", "tau")
             f"{p} ({why})" for p, why in held.items()) + " -- held at the nominal value",
             IllPosedFitWarning, stacklevel=2)
     import pandas as pd
-    rows, changes = [], {}
-    nominal = {"dgamma0": material.dgamma0, "tau": material.tau_ref, "k": material.k}
+    nominal = {"dgamma0": material.dgamma0, "sigma0": material.sigma0,
+               "tau": material.tau_ref, "k": material.k}
+    rows = []
     for p in params:
-        fitted_p = p in sol["x"]
-        val = nominal[p] * math.exp(sol["x"][p]) if fitted_p else nominal[p]
+        ok = p in sol["theta"]
+        val = nominal[p] * math.exp(sol["theta"][p]) if ok else nominal[p]
+        lo68, hi68 = profile(free, sol, p) if ok else (np.nan, np.nan)
         rows.append(dict(parameter=p, unit=_FIT_PARAMS[p], nominal=nominal[p], value=val,
-                         se=val * sol["se"][p] if fitted_p else np.nan,
-                         rel_se=sol["se"][p] if fitted_p else np.nan,
-                         status="fitted" if fitted_p else f"held: {held[p]}"))
-        changes[p] = val
-    fitted = _apply_fit(material, changes)
+                         se=val * sol["se"][p] if ok else np.nan,
+                         rel_se=sol["se"][p] if ok else np.nan,
+                         lo68=nominal[p] * math.exp(lo68), hi68=nominal[p] * math.exp(hi68),
+                         status="fitted" if ok else f"held: {held[p]}"))
+    th = sol["theta"]
+    _, ls, _ = internal(th)
+    fitted = _apply_fit(material, dgamma=math.exp(th.get("dgamma0", 0.0)),
+                        sigma=math.exp(ls), tau=math.exp(th.get("tau", 0.0)),
+                        k=math.exp(th.get("k", 0.0)))
     notes = []
-    if "dgamma0" in sol["x"]:
-        notes.append(f"dgamma0 is fitted at fixed a0 = {material.a0:.4g} m: sigma0 = "
-                     f"{fitted.sigma0:.4g} Pa and h0 = {fitted.h0:.4g} m scale with "
-                     "sqrt(dgamma0) (sigma0 alone is not constrained)")
-    model = np.exp(model_ln_sigma(sol["theta"]))
+    if a0 == "fixed" and "dgamma0" in th:
+        notes.append(f"a0 held at {material.a0:.4g} m: sigma0 = {fitted.sigma0:.4g} Pa and "
+                     f"h0 = {fitted.h0:.4g} m follow dgamma0 as sqrt(dgamma0); tests in the "
+                     "cohesive regime (b < b0) bias this (a0='free' fits at fixed sigma0)")
+    model = np.exp(model_ln_sigma(th))
     pts = pd.DataFrame({"b": b, "v": v, "sigma_po_measured": y, "sigma_po_model": model,
                         "residual": np.log(model / y)})
     return FitResult(pd.DataFrame(rows), fitted, pts, sol["chi2"], sol["dof"], computed, notes)
 
 
-def _apply_fit(material, changes):
-    d = {}
-    if "k" in changes:
-        d["k"] = changes["k"]
-    if "tau" in changes and material.prony is not None:
-        f = changes["tau"] / material.tau_ref
-        d["prony"] = tuple((t * f, w_) for t, w_ in material.prony)
-        d["tau_ref"] = changes["tau"]
-    elif "tau" in changes and material.tau is not None:
-        d["tau"] = changes["tau"]
-    if "dgamma0" in changes:
-        s = math.sqrt(changes["dgamma0"] / material.dgamma0)
-        d["dgamma0"] = changes["dgamma0"]
-        d["sigma0"] = material.sigma0 * s
-    m = material.replace(**d)
-    return m
+def _smooth(x, y, x0):
+    """y(x0) through the points (x, y): PCHIP from 3 points on (C1: no kinks for the
+    optimiser at the nodes), linear for 2, the value for 1; x0 inside [x0, x-1]."""
+    if len(x) == 1:
+        return y[0]
+    if len(x) == 2:
+        return float(np.interp(x0, x, y))
+    from scipy.interpolate import PchipInterpolator
+    return float(PchipInterpolator(x, y)(x0))
+
+
+def _apply_fit(material, dgamma=1.0, sigma=1.0, tau=1.0, k=1.0):
+    """The material with dgamma0, sigma0, tau_ref, k multiplied by these factors."""
+    d = {"dgamma0": material.dgamma0 * dgamma, "sigma0": material.sigma0 * sigma}
+    if k != 1.0:
+        d["k"] = material.k * k
+    if tau != 1.0 and material.prony is not None:
+        d["prony"] = tuple((t * tau, w_) for t, w_ in material.prony)
+        d["tau_ref"] = material.tau_ref * tau
+    elif tau != 1.0:
+        d["tau"] = material.tau * tau
+    return material.replace(**d)
 
 
 def _exists(store):
@@ -1498,6 +1597,10 @@ def add_compare_parser(subparsers):
                    help="parameters to fit to the measurements, comma-separated among "
                         "dgamma0, tau, k (default with --measurements: dgamma0,tau; 'none': "
                         "no fit)")
+    p.add_argument("--a0", choices=("fixed", "free"), default="fixed",
+                   help="fit of dgamma0: at fixed a0 (sigma0 follows as sqrt(dgamma0); one "
+                        "slice of runs) or at fixed sigma0 (a0 moves; 3+ slices of runs); "
+                        "'free' also allows fitting sigma0")
     p.add_argument("--against", action="append", default=None, metavar="DIR",
                    help="folder of reference stores (repeatable; default: the shipped data/)")
     p.add_argument("--store-dir", default=None, metavar="DIR",
@@ -1544,7 +1647,7 @@ def cmd_compare(args) -> int:
                       store_dir=args.store_dir, protocol=args.protocol,
                       compute=not args.no_compute, scheduler=sched,
                       measurements=args.measurements, fit=fit, figure=args.figure,
-                      progress=None)
+                      fit_options={"a0": args.a0} if fit else None, progress=None)
     print(res.to_string())
     for w in caught:
         print(f"warning: {w.message}", file=sys.stderr)

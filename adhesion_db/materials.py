@@ -269,6 +269,8 @@ class Material:
             prony = self._prony(self.prony)
             if self.tau_ref is not None:
                 tau_ref = _positive("tau_ref", self.tau_ref, "time")
+            elif len(prony) == 1:
+                tau_ref = prony[0][0]
             else:
                 tau_ref = math.exp(sum(w * math.log(t) for t, w in prony))
             tau = None
