@@ -76,15 +76,20 @@ def claims(keys):
                  ", ".join(f"{r:g}: {v:.4f}" for r, v in coh.items()),
             figure="Fig. 6", holds=t["cohesive_min"] > 0.97))
         lo, hi, n = t["fit_window"]
-        sl = t["slope"]
+        sl, sf = t["slope"], t["slope_fast"]
+        flo, fhi, fn = t["fit_window_fast"]
+        r01 = sl.get("r=0.1", (math.nan, math.nan))
         rows.append(dict(
             claim="sigma_po ~ b^-1/2 between b0 and b1",
             paper="curves align with the thin-strip (LEFM) solution, slope -1/2",
-            ours=f"fitted exponent over b/a0 in [{lo:.3g}, {hi:.3g}] ({n} pts): " +
-                 ", ".join(f"{k_}: {v[0]:.3f}±{v[1]:.3f}" for k_, v in sl.items()),
+            ours=f"fitted exponent on b/a0 in [{lo:.3g}, {hi:.3g}] ({n} pts): " +
+                 ", ".join(f"{k_}: {v[0]:.3f}±{v[1]:.3f}" for k_, v in sl.items()
+                           if k_ != "Einf run") +
+                 f"; on [b0inf, b1] = [{flo:.3g}, {fhi:.3g}] ({fn} pts): " +
+                 ", ".join(f"{k_}: {v[0]:.3f}" for k_, v in sf.items()),
             figure="Fig. 6",
-            holds=all(abs(v[0] + 0.5) < 0.1 for k_, v in sl.items() if k_ in ("E0 run",
-                                                                              "r=0.1"))))
+                holds=_verdict(abs(r01[0] + 0.5) < 0.02 and all(
+                abs(v[0] + 0.5) < 0.1 for v in sf.values()), abs(r01[0] + 0.5) < 0.02)))
         if "halfplane_spread" in t:
             sp = t["halfplane_spread"]
             rows.append(dict(
@@ -93,8 +98,12 @@ def claims(keys):
                 ours=f"spread (max-min)/mean for b/a0 >= {t['halfplane_b']:g}: " +
                      ", ".join(f"{k_}: {100 * v:.1f} %" for k_, v in sp.items()) +
                      f"; E0 run / (1/sqrt(a/a0)) = {t['halfplane_E0_over_theory']:.3f}, "
-                     f"E_inf run / (1/sqrt(k a/a0)) = {t['halfplane_Einf_over_theory']:.3f}",
-                figure="Fig. 6", holds=max(sp.values()) < 0.05))
+                     f"E_inf run / (1/sqrt(k a/a0)) = {t['halfplane_Einf_over_theory']:.3f}"
+                     "; exponent beyond 2 b1: " + ", ".join(
+                         f"{k_}: {v[0]:.3f}" for k_, v in t["halfplane_slope"].items()),
+                figure="Fig. 6", holds=_verdict(max(sp.values()) < 0.03,
+                                                max(abs(v[0]) for v in
+                                                    t["halfplane_slope"].values()) < 0.1)))
     if pr:
         r = pr["rows"]
         rows.append(dict(
@@ -135,29 +144,83 @@ def claims(keys):
                     f"b/a0 = {x['b/a0']:.4g}: {x['theory rms ln']:.2f}" for x in fr) +
                      "; fitted plateau m (theory): " + ", ".join(
                     f"{x['m fit']:.2f}±{x['m se']:.2f} ({x['m theory']:.2f})" for x in fr),
-                figure=fig, holds=all(x["theory rms ln"] < 0.2 for x in fr)))
+                figure=fig, holds=_verdict(all(x["theory rms ln"] < 0.15 for x in fr),
+                                           sum(x["theory rms ln"] < 0.15 for x in fr) >= 2)))
     if en:
         s = en["summary"]
-        parts, ok = [], True
+        parts, ok, part, exact = [], True, True, []
         for x in s:
             if x["range"] == "b < b0":
+                exact.append(x["max |ln ratio|"])
                 continue
             parts.append(f"a/a0 = {x['a/a0']:g}, {x['range']}: ratio {x['mean ratio']:.2f} "
-                         f"(a_c = a: {x['mean ratio (a_c=a)']:.2f})")
-            ok &= x["max |ln ratio|"] < 0.2
+                         f"(worst {math.exp(x['max |ln ratio|']):.2f}x off; a_c = a: "
+                         f"{x['mean ratio (a_c=a)']:.2f})")
+            ok &= x["max |ln ratio|"] < 0.1
+            part &= x["max |ln ratio|"] < 0.3
         rows.append(dict(
             claim="dgamma_eff,max = (pi/4) b/a0 below b0inf and 1/k above",
             paper="inset of Fig. 9: numerics compare very well with eq. dgeff3",
-            ours="dgamma_eff(r=100)/eq. dgeff3, geometric mean: " + "; ".join(parts),
-            figure="Fig. 9 inset", holds=bool(ok)))
+            ours="dgamma_eff(r=100)/eq. dgeff3, geometric mean: " +
+                 (f"b < b0: within {100 * (math.exp(max(exact)) - 1):.1f} %; " if exact else "")
+                 + "; ".join(parts),
+            figure="Fig. 9 inset", holds=_verdict(ok, part)))
     return rows
+
+
+QUANTITIES = ("sigma_po", "a_c_po", "V_c", "dgamma_eff", "w_sep")
+
+
+def compare_numerics(store_dir, quantities=QUANTITIES):
+    """Relative differences (M = 200 minus default, over default) of the pull-off
+    quantities of every store present in both numerics in ``store_dir``; a list of dicts
+    (median and largest |difference| and where the largest is), printed as a table."""
+    import warnings
+
+    import adhesion_db as adb
+    rows = []
+    for p200 in sorted(store_dir.glob("*_M200.nc")):
+        p = store_dir / p200.name.replace("_M200.nc", ".nc")
+        if not p.exists():
+            continue
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            a, b = (adb.pulloff(adb.open_store(x)) for x in (p, p200))
+        a, b = (x.where(x.detached.notnull()) for x in (a, b))
+        for q in quantities:
+            if q not in a or q not in b:
+                continue
+            x, y = a[q], b[q].reindex_like(a[q], method="nearest", tolerance=1e-9)
+            d = ((y - x) / x).values
+            ok = np.isfinite(d)
+            if not ok.any():
+                continue
+            i = np.unravel_index(np.nanargmax(np.abs(np.where(ok, d, np.nan))), d.shape)
+            where = ", ".join(f"{dim}={a[q][dim].values[j]:g}" if dim != "protocol" else
+                              f"{a[q][dim].values[j]}" for dim, j in zip(a[q].dims, i)
+                              if a.sizes[dim] > 1)
+            rows.append({"store": p.stem, "quantity": q, "n": int(ok.sum()),
+                         "median": float(np.median(d[ok])),
+                         "median |d|": float(np.median(np.abs(d[ok]))),
+                         "max |d|": float(np.abs(d[i])), "signed": float(d[i]),
+                         "at": where})
+    if rows:
+        C.table(f"M = 200 against the default numerics: (M200 - default)/default, {store_dir}",
+                rows)
+    return rows
+
+
+def _verdict(yes, partly=False):
+    return "yes" if yes else ("partly" if partly else "no")
 
 
 def markdown(rows):
     out = ["| claim | paper | ours | figure | holds |", "|---|---|---|---|---|"]
     for r in rows:
+        h = r["holds"]
+        h = _verdict(h) if isinstance(h, bool) else h
         out.append(f"| {r['claim']} | {r['paper']} | {r['ours']} | {r['figure']} | "
-                   f"{'yes' if r['holds'] else '**no**'} |")
+                   f"{h if h == 'yes' else f'**{h}**'} |")
     return "\n".join(out)
 
 
@@ -169,6 +232,7 @@ def main(argv=None):
     print(f"all: {keys['computed']} runs computed, {keys['copied']} copied between stores, "
           f"wall time {keys['wall_time']:.1f} s ({ctx.numerics_label})", flush=True)
     print("\nClaims (docs/paper.md):\n" + markdown(claims(keys)), flush=True)
+    keys["numerics_differences"] = compare_numerics(ctx.store_dir)
     return keys
 
 

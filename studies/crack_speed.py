@@ -183,7 +183,9 @@ def fig_dgamma(ctx, b_list, po, law, fit_rows):
         m = float(fm.max_enhancement.values[i])
         if np.isfinite(m) and m > 1:
             ax.plot(VV, f(VV, 1.0 / m, C.SIGMA0), ":", color=c, lw=1.0)
-    ax.plot([], [], "k--", lw=1.1, label=title)
+    ax.plot([], [], "k--", lw=1.1, label=title + (
+        "\n(b/a0 >= b0inf = 12.7: the semi-infinite law, one curve)" if any(
+            b >= float(adb.theory.b0inf(C.K)) for b in b_list[1:]) else ""))
     ax.plot([], [], "k:", lw=1.0, label="fit of the plateau m (fit_theory)")
     ax.axhline(1.0 / C.K, color="0.5", lw=0.6)
     ax.text(VV[-1] / 1.3, 1.0 / C.K * 0.96, "1/k", fontsize=8, color="0.4", ha="right",
