@@ -551,7 +551,18 @@ def read_measurements(source):
     Lines starting with ``#`` are comments.  Returns a DataFrame with SI columns b, v and
     sigma_po or F_per_L (+ errors); other columns are kept.  ValueError naming the column
     for a missing column, a missing or unknown unit, or a value that is not a positive
-    number."""
+    number.  A DataFrame with plain columns b, v, sigma_po or F_per_L (+ errors) is taken
+    as SI."""
+    if _is_frame_si(source):
+        df = source.copy().reset_index(drop=True)
+        if "sigma_po" in df and "F_per_L" in df:
+            raise ValueError("measurements: give one of the columns sigma_po / F_per_L, not "
+                             "both")
+        for c in ("b", "v", "sigma_po", "F_per_L", "sigma_po_err", "F_per_L_err"):
+            if c in df:
+                df[c] = [check_real(f"measurements: {c}", x, 0.0, lo_open=not c.endswith(
+                    "_err")) for x in df[c]]
+        return df
     df, where = _read_frame(source, "measurements")
     return _si_columns(df, f"measurements {where}", required=[("b",), ("v",),
                                                                ("sigma_po", "F_per_L")],
@@ -1252,7 +1263,7 @@ def fit_measurements(material, geometry, measurements, params=("dgamma0", "tau")
     decades = check_real("decades", decades, 0.0, 4.0)
     per_decade = int(check_real("per_decade", per_decade, 1, 10))
     slices = int(check_real("slices", slices, 0, 8))
-    meas = measurements if _is_frame_si(measurements) else read_measurements(measurements)
+    meas = read_measurements(measurements)
     y, rel = _measured_stress(meas, geometry)
     b, v = np.asarray(meas["b"], float), np.asarray(meas["v"], float)
     n = len(y)
