@@ -1204,18 +1204,22 @@ def _fit_rates(rates, decades, per_decade):
 def fit_measurements(material, geometry, measurements, params=("dgamma0", "tau"), *,
                      a0="fixed", against=None, store_dir=None, protocol=DEFAULT_PROTOCOL,
                      compute=True, scheduler="serial", a_rtol=1e-3, runner=None,
-                     progress=False, decades=0.5, per_decade=2, slices=1,
-                     k_factors=(0.5, 2.0), max_rel_se=0.5, max_extensions=3):
+                     progress=False, decades=0.0, per_decade=2, slices=1,
+                     k_factors=(0.5, 2.0), max_rel_se=0.5, max_extensions=4):
     """Fit material parameters to measured pull-off stresses with the database as model.
 
     Model: sigma_po(b, v) = sigma0 sigma_po_hat(a/a0, b/a0, r = v tau/h0; k) from the
-    material's per-material store, interpolated along the rate by a monotone cubic (PCHIP)
-    in log-log, along a0 (``a0="free"``) and k linearly in the logs.  The runs it needs
-    are computed once (``compute``): at the measured thicknesses, on a rate grid of
-    ``per_decade`` rates a decade reaching ``decades`` beyond the data, for
-    ``a0="free"`` on 2 ``slices`` + 1 values of a0 (factors sqrt2 apart) and for a fit of
-    k at k * ``k_factors``.  A fit that runs into the edge of that grid extends it (up to
-    ``max_extensions`` times) and is redone.
+    database, as rate curves at each measured thickness: ln sigma_po_hat at the stored
+    rates (interpolated in b/a0 where the thickness is not stored, as in :func:`compare`),
+    joined by a monotone cubic (PCHIP) in ln rate; across a0 slices (``a0="free"``) and k
+    by PCHIP (3+ values) in the logs.  A curve comes from a store of ``against`` or the
+    per-material store if one covers the rates the fit needs; otherwise its runs are
+    computed (``compute``) into the per-material store, ``per_decade`` rates a decade
+    (aligned on 10^(j/per_decade)) over the measured rates and ``decades`` beyond.  For
+    ``a0="free"`` there are 2 ``slices`` + 1 values of a0 (factors sqrt2 apart), for a fit
+    of k the values k * ``k_factors``.  A fit that runs into the edge of the rates or
+    slices extends them (half a decade, one slice) and is redone, up to
+    ``max_extensions`` times.
 
     Parameters that can be fitted (``params``; the others keep their nominal values):
 
@@ -1282,42 +1286,78 @@ def fit_measurements(material, geometry, measurements, params=("dgamma0", "tau")
             [0.5 * j * math.log(2.0) for j in range(-slices, slices + 1)],
             "decades": decades}
     computed = 0
-    curves = {}
+    curves = {}            # (k, ln a0 ratio, b_a0 nominal) -> (ln rates, PCHIP, interp err)
+    models = [m for m in _load_models(_default_against(against), proto)[0]]
+    eps = 1e-9
+
+    def store_curve(cands, a_s, b_s, lo, hi):
+        """The best rate curve at (a_s, b_s) from stores covering [lo, hi] in ln rate:
+        the stored rates there, interpolated in b/a0 (and a/a0) where not a node."""
+        best = None
+        for m in cands:
+            pts = []
+            for r in m.grid["rate"]:
+                q = m.interpolate(a_s, b_s, r, a_rtol, quantities=("sigma_po",))
+                if q is not None:
+                    pts.append((math.log(r), q["sigma_po"][0], q["sigma_po"][1]))
+            if len(pts) < 2 or pts[0][0] > lo + eps or pts[-1][0] < hi - eps:
+                continue
+            key = (not m.default_numerics, max(e for _, _, e in pts))
+            if best is None or key < best[0]:
+                best = (key, pts)
+        if best is None:
+            return None
+        lr, val, err = (np.array(x) for x in zip(*best[1]))
+        return lr, PchipInterpolator(lr, val), float(err.max())
 
     def build():
-        """Compute what the grid lacks and (re)build the PCHIP curves."""
+        """Rate curves at every (k, slice, measured b) covering the rates the fit may need:
+        from the stores (``against`` and the per-material one) where they cover them, else
+        computed into the per-material store on an aligned rate grid."""
         nonlocal computed
         la = grid["la"]
-        lr_need = (lrn.min() - max(la) - grid["decades"] * math.log(10.0),
-                   lrn.max() - min(la) + grid["decades"] * math.log(10.0))
-        rates = _fit_rates(np.exp(lr_need), 0.0, per_decade)
+        lo = lrn.min() - max(la) - grid["decades"] * math.log(10.0)
+        hi = lrn.max() - min(la) + grid["decades"] * math.log(10.0)
+        rates = _fit_rates(np.exp([lo, hi]), 0.0, per_decade)
+        lo, hi = min(lo, math.log(rates[0])), max(hi, math.log(rates[-1]))
         for kk in ks:
             mk = material if kk == material.k else material.replace(k=kk)
             mstore = material_store_path(mk, geometry, store_dir)
             for lj in la:
+                a_s = A * math.exp(-lj)
+                todo = [float(bb) for bb in np.unique(B)
+                        if (kk, lj, float(bb)) not in curves
+                        or curves[(kk, lj, float(bb))][0][0] > lo + eps
+                        or curves[(kk, lj, float(bb))][0][-1] < hi - eps]
+                if not todo:
+                    continue
+                cands = [m for m in models if m.matches(mk, geometry) == ""]
+                if _exists(mstore):
+                    cands.append(StoreModel.load(mstore, proto))
+                missing = []
+                for bb in todo:
+                    c = store_curve(cands, a_s, bb * math.exp(-lj), lo, hi)
+                    if c is None:
+                        missing.append(bb)
+                    else:
+                        curves[(kk, lj, bb)] = c
+                if not missing:
+                    continue
+                if not compute:
+                    raise ValueError(f"fit: no store covers the fit's rates at a/a0 = {a_s:.4g}"
+                                     f", k = {kk:g} (compute=False)")
                 ms = mk if lj == 0.0 else mk.replace(dgamma0=mk.dgamma0 * math.exp(lj))
-                have = StoreModel.load(mstore, proto) if _exists(mstore) else None
-                need = [(float(bb), r) for bb in np.unique(B * math.exp(-lj)) for r in rates
-                        if have is None
-                        or (i := have.node_index(A * math.exp(-lj), bb, r, a_rtol)) is None
-                        or have.status[i] == 0]
-                if need:
-                    if not compute:
-                        raise ValueError(f"fit: the store {mstore} lacks {len(need)} runs of "
-                                         "the fit grid (compute=False)")
-                    computed += _compute(ms, geometry, need, mstore, proto, scheduler,
-                                         runner, progress)
-                model = StoreModel.load(mstore, proto)
-                for i_b, bb in enumerate(B):
-                    key = (kk, lj, float(bb))
-                    if key in curves:
-                        continue
-                    c = model.rate_curve(A * math.exp(-lj), bb * math.exp(-lj), a_rtol)
-                    if c is None or len(c[0]) < 2:
+                computed += _compute(ms, geometry, [(bb * math.exp(-lj), r) for bb in missing
+                                                    for r in rates], mstore, proto,
+                                     scheduler, runner, progress)
+                own = StoreModel.load(mstore, proto)
+                for bb in missing:
+                    c = store_curve([own], a_s, bb * math.exp(-lj), lo, hi)
+                    if c is None:
                         raise ValueError(f"fit: fewer than 2 detached runs at b/a0 = "
-                                         f"{bb * math.exp(-lj):.4g}, a/a0 = "
-                                         f"{A * math.exp(-lj):.4g}, k = {kk:g} in {mstore}")
-                    curves[key] = (np.log(c[0]), PchipInterpolator(np.log(c[0]), c[1]))
+                                         f"{bb * math.exp(-lj):.4g}, a/a0 = {a_s:.4g}, k = "
+                                         f"{kk:g} in {mstore}")
+                    curves[(kk, lj, bb)] = c
 
     def internal(th):
         """(ln a0 ratio, ln sigma0 ratio, rate shifts) of public log parameters ``th``."""
@@ -1349,8 +1389,17 @@ def fit_measurements(material, geometry, measurements, params=("dgamma0", "tau")
         return math.log(material.sigma0) + ls + out
 
     has_err = bool(np.all(np.isfinite(rel) & (rel > 0)))
-    w = rel if has_err else np.ones(n)
     ly = np.log(y)
+    w = np.ones(n)
+
+    def weights():
+        """The measurements' relative errors and the model's interpolation error (of the
+        curves a point uses) in quadrature; 1 without measurement errors."""
+        if not has_err:
+            return np.ones(n)
+        e = np.array([max(c[2] for key, c in curves.items() if key[2] == float(B[i]))
+                      for i in range(n)])
+        return np.hypot(rel, e)
 
     def bounds(free):
         lo = [lk[0] - math.log(material.k) if p == "k" else -math.log(100.0) for p in free]
@@ -1413,6 +1462,7 @@ def fit_measurements(material, geometry, measurements, params=("dgamma0", "tau")
                     chi2=chi2, dof=dof, s2=s2, clipped=rep["clipped"], edge_a=edge_a, la=la)
 
     build()
+    w = weights()
     free, held = list(params), {}
     extensions = 0
     while True:
@@ -1424,8 +1474,9 @@ def fit_measurements(material, geometry, measurements, params=("dgamma0", "tau")
                 la = grid["la"]
                 grid["la"] = ([la[0] - step] + la) if sol["la"] < la[0] else (la + [la[-1] + step])
             else:
-                grid["decades"] += 1.0
+                grid["decades"] += 0.5
             build()
+            w = weights()
             continue
         moving = [p for p in free if p != "k"]
         bad = {p: f"relative standard error {sol['se'][p]:.3g} > {max_rel_se:g}"

@@ -220,7 +220,7 @@ def test_fit_recovers_dgamma0_and_tau(tmp_path, a0):
         truth = m.replace(dgamma0=0.065, tau=0.2)
     meas = fake_measurements(truth, g, b, v)
     res = fit_measurements(m, g, meas, ("dgamma0", "tau"), a0=a0, store_dir=tmp_path,
-                           runner=smooth_runner)
+                           against=[], runner=smooth_runner)
     p = res.params.set_index("parameter")
     for name, true in (("dgamma0", 0.065), ("tau", 0.2)):
         assert p.loc[name, "status"] == "fitted"
@@ -234,9 +234,29 @@ def test_fit_recovers_dgamma0_and_tau(tmp_path, a0):
     assert np.sqrt(np.mean(res.points["residual"] ** 2)) < 0.03
     # the runs are stored: a second fit computes nothing
     again = fit_measurements(m, g, meas, ("dgamma0", "tau"), a0=a0, store_dir=tmp_path,
-                             runner=smooth_runner)
+                             against=[], runner=smooth_runner)
     assert res.computed > 0 and again.computed == 0
     assert again.params["value"].tolist() == pytest.approx(res.params["value"].tolist())
+
+
+def test_fit_on_a_stored_sweep_computes_nothing(db, tmp_path):
+    """Measurements inside a store's grid: the fit's model is the store itself (curves
+    interpolated in b/a0 at the stored rates), no run is made."""
+    m = material()
+    g = Geometry(12.0 * m.a0)
+    truth = m.replace(tau=0.15)
+    b, v = grid_tests(m, [1.5, 4.0], [0.3, 1.0, 3.0])
+    pred = compare(truth, {"b": b, "v": v}, g, against=db, store_dir=tmp_path,
+                   compute=False).dataset
+    meas = pd.DataFrame({"b": b, "v": v, "sigma_po": pred["sigma_po"].values,
+                         "sigma_po_err": 0.01 * pred["sigma_po"].values})
+    res = fit_measurements(m, g, meas, ("tau",), against=db, store_dir=tmp_path,
+                           compute=False)
+    assert res.computed == 0
+    assert res.params["value"][0] == pytest.approx(0.15, rel=0.1)
+    with pytest.raises(ValueError, match="no store covers the fit's rates"):
+        fit_measurements(m, Geometry("1 mm"), meas, ("tau",), against=db,
+                         store_dir=tmp_path, compute=False)
 
 
 def test_fit_refuses_what_the_data_cannot_constrain(tmp_path):
@@ -247,17 +267,19 @@ def test_fit_refuses_what_the_data_cannot_constrain(tmp_path):
     meas = fake_measurements(m.replace(dgamma0=0.06), g, b, v)
     with pytest.warns(IllPosedFitWarning, match="cannot constrain tau"):
         res = fit_measurements(m, g, meas, ("dgamma0", "tau"), store_dir=tmp_path,
-                               runner=smooth_runner, decades=0.5, max_extensions=1)
+                               against=[], runner=smooth_runner)
     p = res.params.set_index("parameter")
     assert p.loc["tau", "status"].startswith("held") and res.material.tau == m.tau
     assert p.loc["dgamma0", "status"] == "fitted"
     with pytest.raises(ValueError, match="2 points cannot constrain 2 parameter"):
         fit_measurements(m, g, meas.iloc[:2], ("dgamma0", "tau"), store_dir=tmp_path,
-                         runner=smooth_runner)
+                         against=[], runner=smooth_runner)
     with pytest.raises(ValueError, match="params: cannot fit 'E0'"):
-        fit_measurements(m, g, meas, ("E0",), store_dir=tmp_path, runner=smooth_runner)
+        fit_measurements(m, g, meas, ("E0",), store_dir=tmp_path, against=[],
+                         runner=smooth_runner)
     with pytest.raises(ValueError, match="sigma0 moves a0"):
-        fit_measurements(m, g, meas, ("sigma0",), store_dir=tmp_path, runner=smooth_runner)
+        fit_measurements(m, g, meas, ("sigma0",), store_dir=tmp_path, against=[],
+                         runner=smooth_runner)
 
 
 def test_compare_with_measurements_and_figure(tmp_path):
