@@ -16,7 +16,12 @@ Schedulers
     ``OPENBLAS_NUM_THREADS=1 dask worker tcp://host:8786 --nworkers N --nthreads 1`` on
     the others, or a dask-jobqueue cluster (pass ``cluster.scheduler_address``); a
     ``distributed.Client`` is accepted too.  Workers need adhesion_db installed; they need
-    no access to the store file (only the calling process writes it).
+    no access to the store file (only the calling process writes it).  BLAS is limited to
+    one thread inside each task (threadpoolctl) whatever the workers' environment.  Dask's
+    nanny sets MALLOC_TRIM_THRESHOLD_=65536 in its workers, which slows the solver down
+    1.7-2x: start them with ``--no-nanny``, or with the dask config
+    ``distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_: null`` (the local
+    cluster does the latter).
 ``scheduler="serial"`` (or ``"sync"``)
     in the calling process, one run after the other: for tests and debugging.
 """
@@ -43,6 +48,7 @@ from .validation import check_choice, check_int, check_real
 
 DEFAULT_RUNNER = "adhesion_db.solver:simulate"
 BLAS_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+NO_MALLOC_TRIM = "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_"
 
 #: allowed ranges of the grid values (the solver may be stricter)
 RANGES = {"a_a0": (0.0, 1e4), "b_a0": (0.0, 1e6), "rate": (0.0, 1e8)}
@@ -195,10 +201,21 @@ def _dask(tasks, runner, meta, scheduler, workers):
     cluster = client = None
     own = True
     if scheduler is None:
+        import dask
         n = 2 if workers is None else check_int("workers", workers, 1, 1024)
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                               dashboard_address="127.0.0.1:0", env=dict(BLAS_ENV),
-                               silence_logs=logging.ERROR)
+        # distributed sets MALLOC_TRIM_THRESHOLD_=65536 in its workers, which turns off
+        # glibc's dynamic mmap threshold: every large numpy temporary becomes an
+        # mmap/munmap pair, and the solver runs 1.7-2x slower.  Not for us.
+        # (a cluster started earlier in this process may have left it in os.environ)
+        saved = os.environ.pop("MALLOC_TRIM_THRESHOLD_", None)
+        try:
+            with dask.config.set({NO_MALLOC_TRIM: None}):
+                cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                       dashboard_address="127.0.0.1:0", env=dict(BLAS_ENV),
+                                       silence_logs=logging.ERROR)
+        finally:
+            if saved is not None:
+                os.environ["MALLOC_TRIM_THRESHOLD_"] = saved
         client = Client(cluster)
     elif isinstance(scheduler, Client):
         client, own = scheduler, False
