@@ -295,7 +295,20 @@ def ensure_store(ctx: Context, name, *, a_a0, b_a0, rate, protocol=("T2",), k=K,
     fields = tuple(fields)
     t0 = time.perf_counter()
     want = [(b, a, r, p) for b in b_list for a in a_list for r in r_list for p in protos]
-    have = _stored_keys(_open(path)) if path.exists() else {}
+    have = {}
+    if path.exists():
+        ds0 = _open(path)
+        if not _same_identity(ds0, k, Sigma0, fingerprint, fields) or (
+                not fields and ds0.attrs.get("fields", "[]") != "[]"):
+            a = ds0.attrs
+            raise RuntimeError(
+                f"{path} holds runs of another material, numerics or solver version than "
+                f"this study asks for (store: k={a.get('k')}, Sigma0={a.get('Sigma0')}, "
+                f"numerics {a.get('numerics_fingerprint')}, solver {a.get('solver_version')}, "
+                f"fields {a.get('fields')}; asked: k={k}, Sigma0={Sigma0}, numerics "
+                f"{fingerprint}, solver {SOLVER_VERSION}, fields {list(fields)}): move it "
+                f"away to recompute it, or write elsewhere with --out DIR")
+        have = _stored_keys(ds0)
     missing = [key for key in want if _find(have, key) is None]
     entry = {"store": path.name, "runs": len(want), "computed": 0, "copied": 0, "failed": 0}
     common = dict(k=k, Sigma0=Sigma0, fields=fields, progress=False, **num)

@@ -197,7 +197,7 @@ def fig_dgamma(ctx, b_list, po, law, fit_rows):
     ax.set_ylim(0.8 * min(1.0, float(np.nanmin(po.dgamma_eff.values))), 1.5 * top)
     ax.set_ylabel(r"effective surface energy $\widehat{\Delta\gamma}_{eff}$ (eq. dgeff)")
     ax.set_title(f"Effective surface energy against crack speed: {title.split(' (')[0]}")
-    ax.legend(fontsize=7, loc="upper left", ncol=2)
+    ax.legend(fontsize=7, loc="lower right", ncol=2)
     name = "fig09_dgamma_vs_Vc_greenwood" if law == "greenwood" else \
         "fig11_dgamma_vs_Vc_persson_brener"
     return C.save(fig, ctx, name)
