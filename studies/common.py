@@ -208,6 +208,17 @@ def parse_args(prog, description, argv=None) -> Context:
     return context_from_args(make_parser(prog, description).parse_args(argv))
 
 
+def study_main(name, doc, run, argv=None):
+    """The ``main`` of a study module: parse the options, ``run(ctx)`` on a context whose
+    cluster (if one was needed) is closed at the end, print the stores touched; returns
+    what ``run`` returns (the key numbers)."""
+    ctx = parse_args(f"python -m studies.{name}", doc.splitlines()[0], argv)
+    with ctx:
+        out = run(ctx)
+    summary(ctx, name)
+    return out
+
+
 # -------------------------------------------------------------------------------- stores
 def _close(a, b, rtol=1e-9):
     return math.isclose(float(a), float(b), rel_tol=rtol)

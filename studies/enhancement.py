@@ -103,11 +103,7 @@ def fig(ctx, a_list, b_list, dg, dg_a):
 
 
 def main(argv=None):
-    ctx = C.parse_args("python -m studies.enhancement", __doc__.splitlines()[0], argv)
-    with ctx:
-        out = run(ctx)
-        C.summary(ctx, NAME)
-    return out
+    return C.study_main(NAME, __doc__, run, argv)
 
 
 if __name__ == "__main__":

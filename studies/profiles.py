@@ -112,11 +112,7 @@ def fig7(ctx, panels):
 
 
 def main(argv=None):
-    ctx = C.parse_args("python -m studies.profiles", __doc__.splitlines()[0], argv)
-    with ctx:
-        out = run(ctx)
-        C.summary(ctx, NAME)
-    return out
+    return C.study_main(NAME, __doc__, run, argv)
 
 
 if __name__ == "__main__":

@@ -186,11 +186,7 @@ def fig6(ctx, b_list, rates, s, e0, einf):
 
 
 def main(argv=None):
-    ctx = C.parse_args("python -m studies.thickness", __doc__.splitlines()[0], argv)
-    with ctx:
-        out = run(ctx)
-        C.summary(ctx, NAME)
-    return out
+    return C.study_main(NAME, __doc__, run, argv)
 
 
 if __name__ == "__main__":
