@@ -10,20 +10,30 @@ unloading speeds v in m/s) from the stored sweeps:
    repository) and of ``store_dir`` are searched for the ones that *cover* a test: same
    k, creep series, foundation (and nu if bonded) and protocol, and the test's groups
    inside the stored grid: b/a0 and rate between stored values, a/a0 equal to a stored
-   value (relative ``a_rtol``, default 1e-3) or between stored values.  Sigma0 need not
+   value (relative ``a_rtol``, default 1e-3) or between stored values (an elastic store,
+   k = 1, covers every rate: the elastic problem has no time scale).  Sigma0 need not
    match: at fixed a/a0 and b/a0 the dimensionless problem does not depend on it
    (DESIGN.md section 4), so sigma_po and dgamma_eff are taken as stored and
    V_c tau/h0 is rescaled by Sigma0_store/Sigma0.
 3. Covered tests are interpolated (:class:`StoreModel`): multilinear in log space, i.e.
    ln(sigma_po), ln(dgamma_eff), ln(V_c Sigma0) linear in ln(b/a0), ln(rate), ln(a/a0).
-   Error estimate (relative, in log space): along each axis with >= 3 stored values the
-   difference between the linear and the 3-point quadratic (Lagrange, in log space)
-   interpolant, which is the leading term of the linear interpolation error; along an
-   axis with 2 values t (1 - t) |Delta|, Delta the change between the two bracketing
-   values (a monotone function cannot be off by more than max(t, 1 - t) |Delta|); summed
-   in quadrature over the axes, and with the solver's own ``error_estimate`` of the
-   stencil's runs added in quadrature.  Of several covering stores the one with the
-   default numerics and the smallest error wins.
+   Error estimate (relative, log space), per axis of a cell the larger of
+   (a) the difference between the linear and the 3-point quadratic (Lagrange, in log
+       space) interpolant -- the leading term of the linear interpolation error; with
+       only 2 stored values t (1 - t) |Delta| (Delta the change across the cell: the
+       error of a knee that fills the cell; a monotone function cannot be off by more
+       than max(t, 1 - t) |Delta|);
+   (b) for sigma_po and dgamma_eff along b/a0 and a/a0, the log-linear interpolation
+       error of the elastic bounds themselves (slow E0 and fast E_inf, eq. regimes):
+       the viscoelastic curves inherit their knees at b0, b0inf and b1, which a quadratic
+       through coarse stored values misses (twice that for dgamma_eff ~ sigma_po^2);
+   summed in quadrature over the axes, times ``INTERP_SAFETY`` = 1.5, and the solver's
+   own error of the stencil's runs added in quadrature (``error_estimate`` for sigma_po,
+   twice it for dgamma_eff, the V_c fit's ``V_c_err`` for V_c).  Measured against direct
+   runs at 10 points inside a coarse 3 x 3 grid (b/a0 = 1, 3, 9; rate 0.1, 1, 10):
+   |ln(interpolated/direct)| / estimate <= 0.75 for sigma_po, <= 0.97 for dgamma_eff,
+   but up to 3.1 for V_c (the noisiest output: its estimate is only indicative).  Of several covering
+   stores the one with the default numerics and the smallest error wins.
 4. Tests that no store covers are computed with ``adb.sweep`` into a per-material store
    ``store_dir/material-<name>-<hash>.nc`` (hash of k, creep series, foundation, nu), so
    the next comparison finds them; they are then read back at the stored node (no
@@ -76,9 +86,9 @@ DEFAULT_PROTOCOL = "T2"
 MATERIAL_PREFIX = "material-"
 #: quantities interpolated from a store: name -> (variable of adb.pulloff, description)
 QUANTITIES = ("sigma_po", "dgamma_eff", "V_c_Sigma0")
-#: safety factor on the interpolation error estimate (module docstring, point 3): the
-#: largest ratio of actual to estimated error over 10 direct runs inside a coarse
-#: 3 x 3 grid (b/a0 = 1, 3, 9; rate = 0.1, 1, 10; a/a0 = 12, k = 0.1) was 1.13
+#: safety factor on the interpolation error estimate (module docstring, point 3): without
+#: it the largest ratio of actual to estimated sigma_po error over 10 direct runs inside
+#: a coarse 3 x 3 grid (b/a0 = 1, 3, 9; rate = 0.1, 1, 10; a/a0 = 12, k = 0.1) was 1.13
 #: (1.06 with only the rates 0.1 and 10)
 INTERP_SAFETY = 1.5
 
@@ -201,8 +211,9 @@ class StoreModel:
     """The pull-off quantities of one store (one protocol), interpolable in log space.
 
     ``StoreModel.load(path, protocol)`` caches by file state.  Axes: b_a0, a_a0, rate (the
-    store's order); values: ln sigma_po, ln dgamma_eff, ln(V_c Sigma0) of the detached
-    runs (NaN elsewhere); ``solver_err``: the runs' relative error estimate of sigma_po.
+    store's order); values: ln sigma_po, ln dgamma_eff, ln(V_c Sigma0) of the runs with a
+    pull-off (detached, or stopped on purpose after the peak: numerics ``stop_below``;
+    NaN elsewhere); ``solver_err``: the runs' relative error estimate of sigma_po.
     """
 
     AXES = ("b_a0", "a_a0", "rate")
@@ -210,7 +221,7 @@ class StoreModel:
     def __init__(self, path, protocol=DEFAULT_PROTOCOL):
         from .analysis import pulloff
         from .protocol import get_protocol
-        from .store import STATUS_DETACHED, STATUS_NAMES, open_store
+        from .store import STATUS_DETACHED, STATUS_NAMES, STATUS_NOT_DETACHED, open_store
         self.path = Path(path)
         self.name = self.path.name
         ds = open_store(self.path)
@@ -250,7 +261,11 @@ class StoreModel:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", RuntimeWarning)
                 po = pulloff(one).transpose(*self.AXES)
-            ok = (one["status"].transpose(*self.AXES).values == STATUS_DETACHED)
+            st_ = one["status"].transpose(*self.AXES).values
+            msg = one["status_message"].transpose(*self.AXES).values.astype(str)
+            # runs stopped on purpose after the peak (numerics stop_below) have a pull-off
+            ok = (st_ == STATUS_DETACHED) | ((st_ == STATUS_NOT_DETACHED) & np.char.startswith(
+                msg, "not detached: stopped after pull-off"))
             with np.errstate(divide="ignore", invalid="ignore"):
                 vals = {"sigma_po": po["sigma_po"].values, "dgamma_eff": po["dgamma_eff"].values,
                         "V_c_Sigma0": po["V_c"].values * self.Sigma0}
@@ -303,6 +318,8 @@ class StoreModel:
     # -------------------------------------------------------------- interpolation
     def stencils(self, a_a0, b_a0, rate, a_rtol=1e-3):
         """Per-axis stencils (order b_a0, a_a0, rate), or None if the point is outside."""
+        if self.k == 1.0:      # an elastic layer has no time scale: any rate will do
+            rate = min(max(rate, self.grid["rate"].min()), self.grid["rate"].max())
         x = {"b_a0": b_a0, "a_a0": a_a0, "rate": rate}
         out = []
         for ax in self.AXES:
@@ -687,7 +704,7 @@ class Comparison:
 
     def to_string(self) -> str:
         lines = [self.material.describe(self.geometry), ""]
-        lines.append(self.table.to_string(index=False))
+        lines.append(self.table.to_string(index=False, float_format=_fmt))
         lines.append("")
         lines.append(_legend(self.dataset))
         if self.fit is not None:
@@ -703,11 +720,16 @@ class Comparison:
         return _plot(self, path, x, ax)
 
 
+def _fmt(v):
+    return f"{v:.4g}"
+
+
 def _legend(ds):
     refs = [str(r) for r in ds["reference"].values] if "reference" in ds.dims else []
     out = ["sigma_po = sigma0 * sigma_po_hat, F/L = 2 a sigma0 sigma_po_hat, dgamma_eff = "
-           "dgamma0 * dgamma_eff_hat; +- = interpolation and solver error (relative); "
-           "regime = slow (E0) / fast (E_inf), eq. regimes"]
+           "dgamma0 * dgamma_eff_hat; +-% = interpolation and solver (time sampling) error "
+           "of sigma_po, the mesh error of the numerics not included; regime = for E0 "
+           "(slow) / for E_inf (fast), eq. regimes"]
     for i, r in enumerate(refs):
         out.append(f"ref{i + 1}: {r} (k = {float(ds['ref_k'][i]):g}, a/a0 = "
                    f"{float(ds['ref_a_a0'][i]):g}), sigma_po_hat at the same b/a0 and rate")
@@ -1044,7 +1066,7 @@ def _table(ds):
     if "reference" in ds.dims:
         for i in range(ds.sizes["reference"]):
             t[f"ref{i + 1}"] = ds["ref_sigma_po_hat"].values[i]
-    return t.round(4)
+    return t
 
 
 # ------------------------------------------------------------------------------- figure
@@ -1119,32 +1141,36 @@ def _plot(cmp: Comparison, path, x, ax):
 
 
 def _plot_references(ax, cmp, x):
-    """The reference stores' sigma_po: against b/a0 at each stored rate (x='b'), or
-    against the material's speed of each stored rate at the stored b/a0 nearest to each
-    test thickness (x='v')."""
+    """The reference stores that cover some test: sigma_po against b/a0 at the stored rate
+    (x='b') nearest to each tested rate, or against the material's speed of the stored
+    rates at the stored b/a0 nearest to each test thickness (x='v')."""
     ds, mat = cmp.dataset, cmp.material
     if "reference" not in ds.dims:
         return
-    styles = [":", "-.", (0, (5, 2, 1, 2))]
-    for i, m in enumerate(cmp.references):
-        name = m.name
-        a_used = float(ds["ref_a_a0"].values[i])
-        ia = int(np.argmin(np.abs(m.grid["a_a0"] - a_used)))
-        ls = styles[i % len(styles)]
+    import matplotlib.pyplot as plt
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    styles = [":", "-.", (0, (5, 2, 1, 2)), "--"]
+    used = [i for i in range(ds.sizes["reference"])
+            if np.isfinite(ds["ref_sigma_po_hat"].values[i]).any()]
+    for n_ref, i in enumerate(used):
+        m = cmp.references[i]
+        ia = int(np.argmin(np.abs(m.grid["a_a0"] - float(ds["ref_a_a0"].values[i]))))
+        ls = styles[n_ref % len(styles)]
         V = np.exp(m.values["sigma_po"][:, ia, :])
-        if x == "b":
-            for j, r in enumerate(m.grid["rate"]):
+        rates = m.grid["rate"]
+        if x == "b":      # at the stored rate nearest to each tested one, in its colour
+            for j_v, r_test in enumerate(np.unique(ds["rate"].values)):
+                j = int(np.argmin(np.abs(np.log(rates) - math.log(r_test))))
                 ok = np.isfinite(V[:, j])
-                if ok.sum() >= 1:
-                    ax.plot(m.grid["b_a0"][ok], V[ok, j], ls=ls, color="0.5", lw=0.9,
-                            label=f"ref {name} (k={m.k:g}), r = {r:g}" if j in (0, len(
-                                m.grid["rate"]) - 1) else None)
+                ax.plot(m.grid["b_a0"][ok], V[ok, j], ls=ls, marker=".", ms=3, lw=0.9,
+                        color=colors[j_v % len(colors)], alpha=0.6,
+                        label=f"ref{i + 1} {m.name} (k={m.k:g}), r = {rates[j]:g}")
         else:
             for bb in np.unique(ds["b_a0"].values):
                 jb = int(np.argmin(np.abs(np.log(m.grid["b_a0"]) - math.log(bb))))
                 ok = np.isfinite(V[jb, :])
-                ax.plot(mat.speed(m.grid["rate"][ok]), V[jb, ok], ls=ls, color="0.5", lw=0.9,
-                        label=f"ref {name} (k={m.k:g}), b/a0 = {m.grid['b_a0'][jb]:g}")
+                ax.plot(mat.speed(rates[ok]), V[jb, ok], ls=ls, color="0.5", lw=0.9,
+                        label=f"ref{i + 1} {m.name} (k={m.k:g}), b/a0 = {m.grid['b_a0'][jb]:g}")
 
 
 # --------------------------------------------------------------------------------- fit

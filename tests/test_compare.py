@@ -136,6 +136,18 @@ def test_matching_rules(db):
         "no protocol T1")
 
 
+def test_runs_stopped_after_the_peak_count(tmp_path):
+    """A store of runs stopped on purpose after pull-off (numerics stop_below, status
+    'not detached: stopped after pull-off') still gives their sigma_po."""
+    ds = adb.sweep(tmp_path / "s.nc", a_a0=[12.0], b_a0=[3.0], rate=[1.0], k=0.1,
+                   Sigma0=0.05, scheduler="serial", progress=False, stop_below=0.95)
+    assert str(ds["status_message"].values.ravel()[0]).startswith(
+        "not detached: stopped after pull-off")
+    m = StoreModel.load(tmp_path / "s.nc")
+    v = m.interpolate(12.0, 3.0, 1.0)["sigma_po"][0]
+    assert math.exp(v) == pytest.approx(float(adb.pulloff(ds).sigma_po.squeeze()))
+
+
 # ------------------------------------------------------------------------------- CSV
 def write(tmp_path, name, text):
     p = tmp_path / name
