@@ -1,10 +1,9 @@
 """``adhesion-db study NAME``: the studies of studies/ from the command line.
 
-The lead wires this into adhesion_db/cli.py::
+Wiring into adhesion_db/cli.py is one line in ``build_parser``::
 
-    from studies.cli import add_study_parser, run_study
-    add_study_parser(subparsers)            # in build_parser
-    # and for args.command == "study":  run_study(args.name, args.study_argv)
+    from studies.cli import add_study_parser
+    add_study_parser(sub)        # sets func: main() then runs ``args.func(args)``
 
 ``adhesion-db study NAME [--out DIR] [--paper-numerics] [--quick]`` is the same as
 ``python -m studies.NAME ...``.
@@ -31,8 +30,8 @@ STUDIES = {
 def add_study_parser(subparsers):
     """Add the ``study`` subcommand to an argparse ``subparsers`` object; returns its parser.
 
-    The parsed namespace has ``name`` and ``study_argv`` (the options, forwarded to the
-    study's ``main``); :func:`run_study` runs it.
+    The parsed namespace has ``name``, the study options and ``func`` (returns 0 after
+    running the study through :func:`run_study`), as the other subcommands do.
     """
     p = subparsers.add_parser(
         "study", help="run one of the paper's studies (stores + figures + key numbers)",

@@ -87,10 +87,14 @@ def test_all_reuses_everything(quick_dir, capsys):
     assert h.attrs["created"] == t.attrs["created"]
 
 
-def test_cli_parser(tmp_path):
+def test_cli_parser(tmp_path, quick_dir, capsys):
     ap = argparse.ArgumentParser(prog="adhesion-db")
     sub = ap.add_subparsers(dest="command")
     study_cli.add_study_parser(sub)
+    if (quick_dir / "enhancement.nc").exists():     # as adhesion-db's main() would run it
+        args = ap.parse_args(["study", "enhancement", "--quick", "--out", str(quick_dir)])
+        assert args.func(args) == 0
+        assert "Inset of Fig. 9" in capsys.readouterr().out
     args = ap.parse_args(["study", "history", "--quick", "--paper-numerics", "--out",
                           str(tmp_path)])
     assert (args.name, args.quick, args.paper_numerics, args.out) == (
