@@ -340,6 +340,8 @@ def sweep(store, a_a0, b_a0, rate, protocol=("T2",), k=0.1, Sigma0=0.05,
                                               protocol=p, k=k, Sigma0=Sigma0,
                                               foundation=foundation, nu=nu, M=M, mesh=mesh,
                                               fields=fields, **numerics_kw))
+        # big punches first (more nodes, longer runs): fewer idle workers at the end
+        tasks.sort(key=lambda kw: -kw["a_a0"])
         # the grid (and any journal of an interrupted sweep) on disk before computing
         st.flush(note=None)
         state = SweepProgress(total=len(tasks))
