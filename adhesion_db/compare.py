@@ -32,11 +32,13 @@ unloading speeds v in m/s) from the stored sweeps:
    twice it for dgamma_eff, the V_c fit's ``V_c_err`` for V_c).  Measured against direct
    runs at 10 points inside a coarse 3 x 3 grid (b/a0 = 1, 3, 9; rate 0.1, 1, 10):
    |ln(interpolated/direct)| / estimate <= 0.75 for sigma_po, <= 0.97 for dgamma_eff,
-   but up to 3.1 for V_c (the noisiest output: its estimate is only indicative).  Of several covering
-   stores the one with the default numerics and the smallest error wins.
+   but up to 3.1 for V_c (the noisiest output: its estimate is only indicative).  Of
+   several covering stores the one with the default numerics and the smallest error
+   wins.
 4. Tests that no store covers are computed with ``adb.sweep`` into a per-material store
-   ``store_dir/material-<name>-<hash>.nc`` (hash of k, creep series, foundation, nu), so
-   the next comparison finds them; they are then read back at the stored node (no
+   ``store_dir/material-<name>-<hash>.nc`` (hash of k, creep series, foundation, nu;
+   ``store_dir`` default: $ADHESION_DB_STORE_DIR or ~/.cache/adhesion_db, never the
+   shipped data/), so the next comparison finds them; they are then read back at the stored node (no
    interpolation).  ``compute=False`` leaves them NaN.
 5. The result (:class:`Comparison`) holds an ``xarray.Dataset`` over ``test`` (SI
    values and groups) and a pandas table for printing; the reference materials (every
@@ -51,7 +53,7 @@ V_c [m/s] = V_c_hat h0 / tau_ref.
 Measurements (:func:`read_measurements`, :func:`fit_measurements`): a CSV of measured
 pull-off (thickness, speed, stress or force per length, units in the headers) is put
 beside the prediction, and the material's unknowns the data can constrain (dgamma0,
-tau, k) are fitted by least squares with the database as the model (see
+sigma0, tau, k) are fitted by least squares with the database as the model (see
 :func:`fit_measurements`).
 
 :func:`catalog` lists the stores of a folder.  ``add_compare_parser`` and
@@ -254,6 +256,7 @@ class StoreModel:
         self.values = {q: np.full(shape, np.nan) for q in QUANTITIES}
         self.solver_err = np.full(shape, np.nan)
         self.status = np.zeros(shape, dtype=int)
+        self.messages = np.full(shape, "", dtype=object)
         self.vc_rel_err = np.full(shape, np.nan)
         if self.has_protocol:
             one = ds.sel(protocol=self.protocol.name)
@@ -263,6 +266,7 @@ class StoreModel:
                 po = pulloff(one).transpose(*self.AXES)
             st_ = one["status"].transpose(*self.AXES).values
             msg = one["status_message"].transpose(*self.AXES).values.astype(str)
+            self.messages = msg.astype(object)
             # runs stopped on purpose after the peak (numerics stop_below) have a pull-off
             ok = (st_ == STATUS_DETACHED) | ((st_ == STATUS_NOT_DETACHED) & np.char.startswith(
                 msg, "not detached: stopped after pull-off"))
@@ -603,9 +607,7 @@ def _tests_frame(tests):
     import pandas as pd
     if tests is None:
         return None
-    if isinstance(tests, (str, os.PathLike)):
-        return read_tests(tests)
-    if isinstance(tests, pd.DataFrame):
+    if isinstance(tests, (str, os.PathLike, pd.DataFrame)):
         return read_tests(tests)
     if isinstance(tests, dict):
         b, v = np.broadcast_arrays(np.atleast_1d(np.asarray(tests["b"], float)),
@@ -786,7 +788,11 @@ def _predict(material, geometry, b, v, *, against=None, store_dir=None,
             for j, i in enumerate(missing):
                 res[key][i] = res2[key][j]
         for i in missing:
-            res["computed_now"][i] = res["source"][i] != ""
+            res["computed_now"][i] = True
+            if res["source"][i] == "":       # computed, but without a pull-off
+                j = m.node_index(g["a_a0"][i], g["b_a0"][i], g["rate"][i], a_rtol)
+                res["source"][i] = (f"{m.name}: {m.messages[j]}" if j is not None
+                                    else "not covered")
     for i in range(n):
         if res["source"][i] == "":
             res["source"][i] = "not covered"

@@ -55,13 +55,12 @@ import json
 import math
 import re
 import tomllib
-import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from . import theory
-from .groups import A0_H0_SIGMA0, ALPHA_LJ
+from .groups import ALPHA_LJ
 from .validation import check_choice, check_real
 from .viscoelastic import CreepCompliance
 

@@ -2,7 +2,6 @@
 runs, computing once what no store covers, CSV input, measurements fits, catalog, CLI."""
 import argparse
 import math
-import warnings
 from pathlib import Path
 
 import numpy as np

@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 
 import adhesion_db as adb
-from adhesion_db import theory
 from adhesion_db.groups import A0_H0_SIGMA0, ALPHA_LJ
 from adhesion_db.materials import (Geometry, Material, load_toml, parse_quantity, parse_unit,
                                    unit_factor)
