@@ -197,11 +197,13 @@ def context_from_args(args) -> Context:
         store_dir, fig_dir = root / "data", root / "docs" / "figures"
     store_dir.mkdir(parents=True, exist_ok=True)
     fig_dir.mkdir(parents=True, exist_ok=True)
+    from adhesion_db.validation import check_int
+    workers = check_int("workers", args.workers, 1, 64)
     scheduler = args.scheduler
     if scheduler is None and args.quick:
         scheduler = "serial"
     return Context(store_dir=store_dir, fig_dir=fig_dir, paper_numerics=args.paper_numerics,
-                   quick=args.quick, scheduler=scheduler, workers=args.workers)
+                   quick=args.quick, scheduler=scheduler, workers=workers)
 
 
 def parse_args(prog, description, argv=None) -> Context:

@@ -113,6 +113,8 @@ def test_context_paths(tmp_path):
     assert ctx.numerics == {"M": 200, "mesh": "uniform"}
     ctx = C.parse_args("x", "x", ["--out", str(tmp_path)])
     assert ctx.store("thickness") == tmp_path / "thickness.nc" and ctx.numerics == {}
+    with pytest.raises(ValueError, match="workers"):
+        C.parse_args("x", "x", ["--out", str(tmp_path), "--workers", "0"])
     # the quick grids are subsets of the full ones (a quick run never extends a full store)
     full = {"b_thick": C.B_THICK, "rates_thick": C.RATES_THICK, "b_history": C.B_HISTORY,
             "b_crack": C.B_CRACK, "rates_crack": C.RATES_CRACK, "a_enh": C.A_ENH,
