@@ -1185,8 +1185,8 @@ class FitResult:
     """What :func:`fit_measurements` returns.
 
     params : pandas DataFrame, one row per parameter: nominal, value, se (linearised
-        standard error), rel_se, lo68/hi68 (68 % profile-likelihood interval; NaN: not
-        reached inside the parameter bounds), status ("fitted", or "held: <why>" for a
+        standard error), rel_se, lo68/hi68 (68 % profile-likelihood interval; NaN: it
+        reaches beyond the stored grid or the parameter bounds), status ("fitted", or "held: <why>" for a
         parameter the data cannot constrain)
     material : the material with the fitted values
     points : pandas DataFrame per measurement: b, v, measured and model sigma_po (Pa),
@@ -1457,12 +1457,15 @@ def fit_measurements(material, geometry, measurements, params=("dgamma0", "tau")
             x_prev, d_prev, found = th0[p], 0.0, np.nan
             for _ in range(40):
                 x = min(max(x_prev + sign * step, lo_b[0]), hi_b[0])
+                th = {p: x}
                 if others:
-                    r = fit_free(others, {p: x}, [th0[q] for q in others])
-                    c2 = float(r.fun @ r.fun)
-                else:
-                    rr = (model_ln_sigma({p: x}) - ly) / w
-                    c2 = float(rr @ rr)
+                    r = fit_free(others, th, [th0[q] for q in others])
+                    th.update(zip(others, r.x))
+                rep = {}
+                rr = (model_ln_sigma(th, rep) - ly) / w
+                if rep["clipped"]:          # beyond the stored grid: no answer there
+                    break
+                c2 = float(rr @ rr)
                 d = (c2 - sol["chi2"]) / sol["s2"]
                 if d >= 1.0:
                     found = x_prev + (1.0 - d_prev) / (d - d_prev) * (x - x_prev)
