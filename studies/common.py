@@ -133,11 +133,23 @@ class Context:
         if self.scheduler is not None:
             return self.scheduler
         if self._client is None:
+            # the local cluster of adb.sweep(scheduler=None), made once for all the sweeps
+            # of a study (adb.sweep would start and stop one per store): one thread and one
+            # BLAS thread per worker, and without the MALLOC_TRIM_THRESHOLD_ that dask's
+            # nanny sets (it makes the solver 1.7-2x slower; see adhesion_db.sweep)
+            import dask
             from distributed import Client, LocalCluster
-            from adhesion_db.sweep import BLAS_ENV
-            self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1,
-                                         processes=True, dashboard_address=None,
-                                         env=dict(BLAS_ENV), silence_logs=50)
+            from adhesion_db.sweep import BLAS_ENV, NO_MALLOC_TRIM
+            saved = os.environ.pop("MALLOC_TRIM_THRESHOLD_", None)
+            try:
+                with dask.config.set({NO_MALLOC_TRIM: None}):
+                    self._cluster = LocalCluster(
+                        n_workers=self.workers, threads_per_worker=1, processes=True,
+                        dashboard_address="127.0.0.1:0", env=dict(BLAS_ENV),
+                        silence_logs=50)
+            finally:
+                if saved is not None:
+                    os.environ["MALLOC_TRIM_THRESHOLD_"] = saved
             self._client = Client(self._cluster)
         return self._client
 
