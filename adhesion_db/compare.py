@@ -1165,12 +1165,17 @@ def _plot_references(ax, cmp, x):
         V = np.exp(m.values["sigma_po"][:, ia, :])
         rates = m.grid["rate"]
         if x == "b":      # at the stored rate nearest to each tested one, in its colour
-            for j_v, r_test in enumerate(np.unique(ds["rate"].values)):
+            tested = np.unique(ds["rate"].values)
+            if m.k == 1.0:                 # elastic: one curve for every rate
+                tested = tested[:1]
+            for j_v, r_test in enumerate(tested):
                 j = int(np.argmin(np.abs(np.log(rates) - math.log(r_test))))
                 ok = np.isfinite(V[:, j])
                 ax.plot(m.grid["b_a0"][ok], V[ok, j], ls=ls, marker=".", ms=3, lw=0.9,
-                        color=colors[j_v % len(colors)], alpha=0.6,
-                        label=f"ref{i + 1} {m.name} (k={m.k:g}), r = {rates[j]:g}")
+                        color="0.4" if m.k == 1.0 else colors[j_v % len(colors)], alpha=0.6,
+                        label=None if j_v else f"ref{i + 1} {m.name} (k={m.k:g}, a/a0 = "
+                        f"{m.grid['a_a0'][ia]:g})" + ("" if m.k == 1.0 else
+                                                      ", nearest stored rates"))
         else:
             for bb in np.unique(ds["b_a0"].values):
                 jb = int(np.argmin(np.abs(np.log(m.grid["b_a0"]) - math.log(bb))))
