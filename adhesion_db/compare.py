@@ -17,24 +17,27 @@ unloading speeds v in m/s) from the stored sweeps:
    V_c tau/h0 is rescaled by Sigma0_store/Sigma0.
 3. Covered tests are interpolated (:class:`StoreModel`): multilinear in log space, i.e.
    ln(sigma_po), ln(dgamma_eff), ln(V_c Sigma0) linear in ln(b/a0), ln(rate), ln(a/a0).
-   Error estimate (relative, log space), per axis of a cell the larger of
+   Error estimate (relative, log space), per axis of the cell, t the position in it and
+   Delta the change across it:
    (a) the difference between the linear and the 3-point quadratic (Lagrange, in log
-       space) interpolant -- the leading term of the linear interpolation error; with
-       only 2 stored values t (1 - t) |Delta| (Delta the change across the cell: the
-       error of a knee that fills the cell; a monotone function cannot be off by more
-       than max(t, 1 - t) |Delta|);
-   (b) for sigma_po and dgamma_eff along b/a0 and a/a0, the log-linear interpolation
-       error of the elastic bounds themselves (slow E0 and fast E_inf, eq. regimes):
-       the viscoelastic curves inherit their knees at b0, b0inf and b1, which a quadratic
-       through coarse stored values misses (twice that for dgamma_eff ~ sigma_po^2);
-   summed in quadrature over the axes, times ``INTERP_SAFETY`` = 1.5, and the solver's
-   own error of the stencil's runs added in quadrature (``error_estimate`` for sigma_po,
-   twice it for dgamma_eff, the V_c fit's ``V_c_err`` for V_c).  Measured against direct
-   runs at 10 points inside a coarse 3 x 3 grid (b/a0 = 1, 3, 9; rate 0.1, 1, 10):
-   |ln(interpolated/direct)| / estimate <= 0.75 for sigma_po, <= 0.97 for dgamma_eff,
-   but up to 3.1 for V_c (the noisiest output: its estimate is only indicative).  Of
-   several covering stores the one with the default numerics and the smallest error
-   wins.
+       space) interpolant, the leading term of the linear interpolation error (with only
+       2 stored values: the "knee" term (c));
+   (b) along b/a0 and a/a0, for sigma_po and dgamma_eff, at least the log-linear
+       interpolation error of the elastic bounds themselves (slow E0 and fast E_inf, eq.
+       regimes): the viscoelastic curves inherit their knees at b0, b0inf and b1, which a
+       quadratic through coarse stored values misses (twice that for dgamma_eff);
+   (c) along the rate, at least t (1 - t) |Delta|: the error of a knee filling the cell
+       (the slow-to-fast transition is one, and no bound locates it; a monotone function
+       cannot be off by more than max(t, 1 - t) |Delta|);
+   summed in quadrature over the axes, times ``INTERP_SAFETY`` = 2, and the solver's own
+   error of the stencil's runs added in quadrature (``error_estimate`` for sigma_po,
+   twice it for dgamma_eff, the V_c fit's ``V_c_err`` for V_c).  Calibration, sigma_po
+   against 32 direct runs inside three stores (data/thickness.nc: 26 b/a0 x 4 rates;
+   data/crack_speed.nc: 4 b/a0 x 20 rates; a coarse test store b/a0 = 1, 3, 9 x rate =
+   0.1, 1, 10): |ln(interpolated/direct)| / estimate <= 0.97, and the estimate is
+   2-6 times the error in the median.  In the coarse store dgamma_eff: <= 0.66; V_c:
+   up to 2.2 (the noisiest output: its estimate is only indicative).  Of several covering stores the one with the
+   default numerics and the smallest estimate wins.
 4. Tests that no store covers are computed with ``adb.sweep`` into a per-material store
    ``store_dir/material-<name>-<hash>.nc`` (hash of k, creep series, foundation, nu;
    ``store_dir`` default: $ADHESION_DB_STORE_DIR or ~/.cache/adhesion_db, never the
@@ -89,10 +92,9 @@ MATERIAL_PREFIX = "material-"
 #: quantities interpolated from a store: name -> (variable of adb.pulloff, description)
 QUANTITIES = ("sigma_po", "dgamma_eff", "V_c_Sigma0")
 #: safety factor on the interpolation error estimate (module docstring, point 3): without
-#: it the largest ratio of actual to estimated sigma_po error over 10 direct runs inside
-#: a coarse 3 x 3 grid (b/a0 = 1, 3, 9; rate = 0.1, 1, 10; a/a0 = 12, k = 0.1) was 1.13
-#: (1.06 with only the rates 0.1 and 10)
-INTERP_SAFETY = 1.5
+#: it the largest ratio of actual to estimated sigma_po error over 32 direct runs inside
+#: three stores was 1.9
+INTERP_SAFETY = 2.0
 
 
 # ------------------------------------------------------------------------------ folders
@@ -358,16 +360,19 @@ class StoreModel:
             for d, (_, quad, t, pair) in enumerate(st):
                 if t is None:
                     continue              # on a node along this axis
+                hi, lo = list(lin), list(lin)
+                hi[d], lo[d] = [(pair[1], 1.0)], [(pair[0], 1.0)]
+                knee = t * (1.0 - t) * abs(_contract(V, hi) - _contract(V, lo))
                 e = np.nan
                 if quad is not None:
                     q_st = list(lin)
                     q_st[d] = quad
                     e = abs(_contract(V, q_st) - val)
                 if not np.isfinite(e):    # 2 values, or a quadratic node missing
-                    hi, lo = list(lin), list(lin)
-                    hi[d], lo[d] = [(pair[1], 1.0)], [(pair[0], 1.0)]
-                    e = t * (1.0 - t) * abs(_contract(V, hi) - _contract(V, lo))
-                if q != "V_c_Sigma0":     # dgamma_eff ~ sigma_po^2: twice the knee
+                    e = knee
+                if self.AXES[d] == "rate":   # the slow-fast transition is a knee in rate
+                    e = max(e, knee)
+                elif q != "V_c_Sigma0":   # the elastic bounds' knees (dgamma ~ sigma^2)
                     e = max(e, knees[d] * (2.0 if q == "dgamma_eff" else 1.0))
                 e2 += e * e
             if q == "V_c_Sigma0":          # the crack speed's own uncertainty (analysis)
