@@ -764,7 +764,7 @@ def _as_inputs(material, geometry, tests):
 
 def _predict(material, geometry, b, v, *, against=None, store_dir=None,
              protocol=DEFAULT_PROTOCOL, compute=True, scheduler="serial", a_rtol=1e-3,
-             runner=None, progress=False):
+             runner=None, progress=False, max_err=None):
     """The database prediction for tests (b, v arrays in m, m/s): (groups, dict of lists
     of ln values / log errors / source, runs computed, per-material store, models,
     skipped files)."""
@@ -777,7 +777,9 @@ def _predict(material, geometry, b, v, *, against=None, store_dir=None,
     models, skipped = _load_models(list(places) + ([mstore.parent] if mstore.parent.is_dir()
                                                    else []), proto)
     res = _evaluate(material, geometry, g, models, a_rtol)
-    missing = [i for i in range(n) if res["source"][i] == ""]
+    missing = [i for i in range(n) if res["source"][i] == "" or (
+        max_err is not None and math.hypot(res["sigma_po_ierr"][i], res["sigma_po_serr"][i])
+        > max_err)]
     computed = 0
     if missing and compute:
         for i in missing:
@@ -859,8 +861,8 @@ def _references(models, g, mstore, a_rtol):
 
 def compare(material, tests=None, geometry=None, *, against=None, store_dir=None,
             protocol=DEFAULT_PROTOCOL, compute=True, scheduler="serial", measurements=None,
-            fit=None, fit_options=None, a_rtol=1e-3, runner=None, progress=False,
-            figure=None):
+            fit=None, fit_options=None, a_rtol=1e-3, max_err=None, runner=None,
+            progress=False, figure=None):
     """Predict the pull-off of ``material`` for ``tests`` from the stored sweeps.
 
     Parameters
@@ -887,6 +889,8 @@ def compare(material, tests=None, geometry=None, *, against=None, store_dir=None
         added as ``sigma_po_fitted``.
     fit_options : dict of further arguments of :func:`fit_measurements` (e.g. a0="free")
     a_rtol : relative tolerance for a/a0 to count as a stored value
+    max_err : if given, tests whose estimated relative error of sigma_po exceeds it are
+        computed too (at their exact groups) instead of interpolated
     runner : the solver function for adb.sweep (default adb.simulate; tests use stand-ins)
     figure : a file name: :meth:`Comparison.plot` is saved there
 
@@ -902,6 +906,8 @@ def compare(material, tests=None, geometry=None, *, against=None, store_dir=None
         tests = meas[["b", "v"]].copy()
     if len(tests) == 0:
         raise ValueError("tests: no test conditions given")
+    if max_err is not None:
+        max_err = check_real("max_err", max_err, 0.0, lo_open=True)
     kw = dict(against=against, store_dir=store_dir, protocol=protocol, compute=compute,
               scheduler=scheduler, a_rtol=a_rtol, runner=runner, progress=progress)
     fit_result = None
@@ -913,7 +919,8 @@ def compare(material, tests=None, geometry=None, *, against=None, store_dir=None
                                       **(fit_options or {}))
         computed += fit_result.computed
     g, res, n_run, mstore, models, skipped = _predict(material, geometry, tests["b"].values,
-                                                     tests["v"].values, **kw)
+                                                     tests["v"].values, **kw,
+                                                     max_err=max_err)
     computed += n_run
     for f, why in skipped:
         warnings.warn(f"compare: skipped {f}: {why}", stacklevel=2)
@@ -1716,6 +1723,9 @@ def add_compare_parser(subparsers):
     p.add_argument("--protocol", default=DEFAULT_PROTOCOL, help="loading protocol (T1..T6)")
     p.add_argument("--no-compute", action="store_true",
                    help="do not run the solver for tests no store covers")
+    p.add_argument("--max-err", type=float, default=None, metavar="REL",
+                   help="also run the tests whose interpolated sigma_po has an estimated "
+                        "relative error above REL (e.g. 0.01)")
     p.add_argument("--scheduler", default="serial", metavar="ADDRESS",
                    help="'serial' (in this process), 'local' (a local dask cluster) or "
                         "tcp://host:port")
@@ -1752,7 +1762,7 @@ def cmd_compare(args) -> int:
         warnings.simplefilter("always")
         res = compare(material, tests, geometry, against=args.against,
                       store_dir=args.store_dir, protocol=args.protocol,
-                      compute=not args.no_compute, scheduler=sched,
+                      compute=not args.no_compute, scheduler=sched, max_err=args.max_err,
                       measurements=args.measurements, fit=fit, figure=args.figure,
                       fit_options={"a0": args.a0} if fit else None, progress=None)
     print(res.to_string())

@@ -116,6 +116,12 @@ def test_uncovered_tests_are_computed_once(db, tmp_path):
     # another material of the same k, creep series and foundation shares the store
     other = m.replace(dgamma0=0.06, name="PDMS test")
     assert material_store_path(other, g, tmp_path / "mat") == store
+    # max_err: a test covered only by interpolation with a larger error is computed
+    inter = {"b": [2e-4], "v": 1e-5}
+    r1 = compare(m, inter, g, **kw)
+    assert r1.computed == 0 and float(r1.dataset["interp_err"][0]) > 0.001
+    r2 = compare(m, inter, g, **kw, max_err=0.001)
+    assert r2.computed == 1 and float(r2.dataset["interp_err"][0]) == 0.0
     # another k does not: it is not covered by the k = 0.1 stores
     k2 = m.replace(k=0.2)
     r = compare(k2, tests, g, **kw, compute=False)
