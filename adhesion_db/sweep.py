@@ -128,6 +128,12 @@ def execute(runner, kw: dict, meta: StoreMeta) -> RunRecord:
     return rec
 
 
+def _warm_up(runner):
+    import xarray  # noqa: F401  (what every run builds)
+    if runner is not None:
+        resolve_runner(runner)
+
+
 # --------------------------------------------------------------------------------------
 # progress
 
@@ -223,6 +229,8 @@ def _dask(tasks, runner, meta, scheduler, workers):
         client = Client(scheduler, timeout="30s")
     futures = {}
     try:
+        # imports in the workers now, so that the first runs (and the ETA) don't pay them
+        client.run(_warm_up, runner if isinstance(runner, str) else None)
         for kw in tasks:
             p = kw["protocol"]
             key = (f"adb-run-b{kw['b_a0']:g}-a{kw['a_a0']:g}-r{kw['rate']:g}-{p.name}-"
