@@ -1709,8 +1709,8 @@ def add_compare_parser(subparsers):
                         "or 'F_per_L [N/m]' (+ optional '*_err')")
     p.add_argument("--fit", default=None, metavar="PARAMS",
                    help="parameters to fit to the measurements, comma-separated among "
-                        "dgamma0, tau, k (default with --measurements: dgamma0,tau; 'none': "
-                        "no fit)")
+                        "dgamma0, sigma0 (with --a0 free), tau, k (default with "
+                        "--measurements: dgamma0,tau; 'none': no fit)")
     p.add_argument("--a0", choices=("fixed", "free"), default="fixed",
                    help="fit of dgamma0: at fixed a0 (sigma0 follows as sqrt(dgamma0); one "
                         "slice of runs) or at fixed sigma0 (a0 moves; 3+ slices of runs); "
