@@ -319,6 +319,15 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     add_sweep_parser(sub)
     add_info_parser(sub)
+    from .compare import add_catalog_parser, add_compare_parser
+    add_compare_parser(sub)
+    add_catalog_parser(sub)
+    try:                       # the studies ship with the package (pyproject: packages)
+        from studies.cli import add_study_parser
+    except ImportError:        # pragma: no cover
+        pass
+    else:
+        add_study_parser(sub)
     return parser
 
 

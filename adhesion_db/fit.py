@@ -168,7 +168,7 @@ def fit_theory(data, dgamma_eff=None, *, law="greenwood", Sigma0=None, k=None, b
         raise ValueError("by: must contain 'b_a0' when finite_size=True (one plateau per b_a0)")
     if b_a0 is None:
         one = "b_a0" in V.coords and V["b_a0"].size == 1
-        b_a0 = float(V["b_a0"]) if one else attrs.get("b_a0", np.inf)
+        b_a0 = V["b_a0"].values.item() if one else attrs.get("b_a0", np.inf)
     b_a0 = check_real("b_a0", b_a0, 0.0, lo_open=True, allow_inf=True)
 
     V, dg = V.transpose(*by, *pooled), dg.transpose(*by, *pooled)

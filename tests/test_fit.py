@@ -111,3 +111,11 @@ def test_bad_input():
         fit_theory(V, dg, Sigma0=SIGMA0, fit_enhancement=False, fit_velocity_scale=True)
     with pytest.raises(ValueError, match="by"):
         fit_theory(_sweep(), by="nope")
+
+
+def test_single_thickness_selected_from_a_sweep():
+    """A sweep cut to one b_a0 (a dimension of length 1) fits like the full sweep's row."""
+    ds = _sweep()
+    one = fit_theory(ds.isel(b_a0=[1]))
+    full = fit_theory(ds)
+    np.testing.assert_allclose(one.max_enhancement.values, full.max_enhancement.values[[1]])
