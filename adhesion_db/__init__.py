@@ -18,3 +18,5 @@ from .analysis import pulloff  # noqa: E402,F401
 from .store import open_store  # noqa: E402,F401
 from .sweep import sweep  # noqa: E402,F401
 from . import theory, fit  # noqa: E402,F401
+from .materials import Geometry, Material, load_toml  # noqa: E402,F401
+from .compare import catalog, compare, fit_measurements, read_measurements, read_tests  # noqa: E402,F401
