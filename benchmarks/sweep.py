@@ -42,6 +42,7 @@ def one(label, runner, scheduler, workers, tmp):
     return {"label": label, "n": n, "total": total, "compute": last.elapsed,
             "store_per_run": last.store_seconds / n,
             "run_mean": float(ds.wall_time.mean()),
+            "busy": float(ds.wall_time.sum()) / ((workers or 1) * last.elapsed),
             "size_per_run": os.path.getsize(path) / n,
             "status": {str(int(v)): int((ds.status == v).sum())
                        for v in set(ds.status.values.ravel())}}
@@ -129,14 +130,17 @@ def main(argv=None):
     print()
     print("| scheduler | runs | total wall (s) | compute phase (s) | speed-up vs 1 worker "
           "(compute / total) | mean run (s) | store write per run (ms) | store / run time "
-          "| store size per run (KiB) |")
-    print("|---|---|---|---|---|---|---|---|---|")
+          "| store size per run (KiB) | workers busy |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         su = f"{ref['compute'] / r['compute']:.2f} / {ref['total'] / r['total']:.2f}"
         print(f"| {r['label']} | {r['n']} | {r['total']:.2f} | {r['compute']:.2f} | {su} | "
               f"{r['run_mean']:.3f} | {1e3 * r['store_per_run']:.1f} | "
               f"{100 * r['store_per_run'] / r['run_mean']:.1f} % | "
-              f"{r['size_per_run'] / 1024:.1f} |")
+              f"{r['size_per_run'] / 1024:.1f} | {100 * r['busy']:.0f} % |")
+    print()
+    print("workers busy = sum of the runs' wall times / (workers x compute phase): how well "
+          "the sweep keeps its workers fed, whatever else loads the machine.")
     print()
     print("Store costs alone (synthetic runs of 150-400 steps, this machine):")
     print()
