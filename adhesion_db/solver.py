@@ -469,7 +469,7 @@ def _to_dataset(run, Sigma0, wall):
         coords["x"] = ("x", xs, {"long_name": "position x / a", "units": "1"})
         coords["snapshot"] = ("snapshot", np.array([str(s) if isinstance(s, str) else f"t={s:g}"
                                                     for s in labels]),
-                              {"long_name": "snapshot label"})
+                              {"long_name": "snapshot label", "units": "1"})
         Hs = np.array([_full_field(run.mesh, run.snapshots[s][1]) for s in labels])
         data["t_snapshot"] = ("snapshot", np.array([run.snapshots[s][0] for s in labels]),
                               {"long_name": "time of the snapshot / tau", "units": "1"})
