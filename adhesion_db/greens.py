@@ -168,9 +168,6 @@ class KernelTable:
             q2[i:i + 256] = 2.0 * (sx * sx) @ f
         vals = q2.reshape(npieces, _ORDER)
         self._c2 = np.array([C.chebfit(s, v, _ORDER - 1) for v in vals])
-        scale = 2.0 / _PIECE                                        # d/dX = scale d/ds
-        self._c1 = np.array([np.append(C.chebder(c) * scale, 0.0) for c in self._c2])
-        self._c0 = np.array([np.append(C.chebder(c, 2) * scale ** 2, [0.0, 0.0]) for c in self._c2])
         # fast evaluation: a quintic spline through the expansion on a fine uniform grid
         xg = np.linspace(0.0, X_FAR, int(X_FAR / _SPLINE_DX) + 1)
         spl = make_interp_spline(xg, self._cheb(self._c2, xg), k=5)

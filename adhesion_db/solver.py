@@ -22,7 +22,6 @@ with H <= 0 has Pi = +inf and is never accepted.
 from __future__ import annotations
 
 import datetime
-import json
 import math
 import time as _time
 
@@ -497,8 +496,3 @@ def _to_dataset(run, Sigma0, wall):
         "Conventions": "CF-1.8",
     }
     return xr.Dataset(data, coords=coords, attrs=attrs)
-
-
-def numerics_json(**kw) -> str:
-    """The JSON of the numerics ``simulate`` would use for these arguments."""
-    return json.dumps(Numerics.resolve(**kw).to_dict(), sort_keys=True)
