@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from .validation import check_choice, check_int, check_real
 
 #: bumped whenever a change of the solver changes its numbers
-SOLVER_VERSION = "2"
+SOLVER_VERSION = "3"
 
 
 @dataclass(frozen=True)

@@ -45,6 +45,10 @@ from .viscoelastic import CreepCompliance, standard_linear_solid
 SNAP_DDELTA = 1e-7
 SNAP_DDELTA_POST = 1e-4
 POST_PEAK = 0.9
+#: factor on max_dac_a0 once past the peak
+POST_PEAK_DAC = 4.0
+#: factor on max_dH once past the peak (the tail only enters w_sep)
+POST_PEAK_DH = 2.0
 _MAX_NEWTON = 15
 _potrf = sla.get_lapack_funcs("potrf", dtype=np.float64)
 _potrs_raw = sla.get_lapack_funcs("potrs", dtype=np.float64)
@@ -225,10 +229,18 @@ class Run:
         crack advance against max_dac_a0 (in units of a0, so that the crack growth and
         its speed at pull-off are sampled finely)."""
         num = self.numerics
-        dH = float(np.max(np.abs(Hn - H) / np.maximum(1.0, H))) / num.max_dH
+        post = self._past_peak()
+        dH = float(np.max(np.abs(Hn - H) / np.maximum(1.0, H))) / (
+            num.max_dH * (POST_PEAK_DH if post else 1.0))
         hp = self.law.H_peak
         dac = abs(crack_ligament(self.x, Hn, hp) - crack_ligament(self.x, H, hp))
-        return max(dH, dac * self.a_a0 / num.max_dac_a0)
+        # past the peak the crack speed is no longer an output: a looser control
+        allowed = num.max_dac_a0 * (POST_PEAK_DAC if post else 1.0)
+        return max(dH, dac * self.a_a0 / allowed)
+
+    def _past_peak(self):
+        sm = self.records["sigma_mean"]
+        return bool(sm) and self.best[0] > 0 and sm[-1] < POST_PEAK * self.best[0]
 
     def march(self, H, sig, u, t0, t1, delta_of_t, rate_of_stage, stage, dt_mode=None,
               record=True, stop=None):
@@ -258,8 +270,7 @@ class Run:
             c, e, b, f_new = self.material.step(mat_dt)
             hist = self._history(u, sig, e, b)
             ratio = (tn - t) / dtprev if Hprev is not None else 0.0
-            if record and rate_of_stage > 0 and self.records["sigma_mean"] and \
-                    self.records["sigma_mean"][-1] < POST_PEAK * self.best[0] and self.best[0] > 0:
+            if record and rate_of_stage > 0 and self._past_peak():
                 dt_min = SNAP_DDELTA_POST / rate_of_stage
             at_min = dt <= dt_min * 1.0000001
             Hn, ok, snapped = self._step(H, Hprev, ratio, dnew, hist, c, at_min)
