@@ -3,37 +3,43 @@ against mesh and time-step refinement, over the range the paper explores.
 
     python benchmarks/convergence.py [--quick] [--cases NAME,...] [--jobs 2]
                                      [--out results.jsonl] [--table-only] [--no-uniform]
+                                     [--variant 'fine_fraction=0.25' ...]
 
 Per case, the pull-off sigma_po = max(sigma_mean) of
 
-* ``default``     : simulate(...) with no numerics arguments (what the issue certifies);
-* ``default dt/4``: the default mesh with max_ddelta/4 and max_dH/4 (time-step error);
+* ``default``      : simulate(...) with no numerics arguments (what the issue certifies);
 * ``mesh/2``, ``mesh/4`` (``mesh/3`` on the largest punches, see FINEST_UNKNOWNS): the
   graded mesh with its *effective* edge and centre element sizes divided by 2, 4 (3).
   The effective sizes are min(edge_a0, MAX_EDGE_A a/a0) and min(center_a0,
   MAX_CENTER_A a/a0): on small punches the caps of greens.graded_mesh bind, so dividing
   edge_a0 itself would not refine the mesh at all (a/a0 = 32.42: edge_a0/2 gives the
   default mesh again);
-* ``mesh/4 dt/4`` : the finest mesh with the time steps divided by 4;
+* ``... dt/4``     : the same meshes with every step control (max_ddelta, max_dH,
+  max_dac_a0) divided by 4; ``default dt/16``: the default mesh with them divided by 16;
 * optionally (cases with ``uniform=True``) the paper's uniform full-triangle mesh with
-  M = 400, 800, 1600, as an independent check of the limit.  That scheme has an
-  O(1/M) overhang error (a uniform traction gives sigma_mean = 1 + 1/M), so its
-  sequence is extrapolated with its own observed order.
+  M = 400, 800, 1600 (default step controls), as an independent check of the limit.
+  That scheme has an O(1/M) overhang error (a uniform traction gives sigma_mean =
+  1 + 1/M), so its sequence is extrapolated with its own observed order;
+* ``var SPEC``     : variants of the default numerics (--variant), to find a setting
+  that fixes a case that misses the target, and its cost.
 
-Extrapolated value: with the three graded levels at the default time step, the observed
-order p solves (s1 - s2)/(s2 - s3) = (h1^p - h2^p)/(h2^p - h3^p) (h = 1/refinement).  If
-the sequence is monotone and 0.7 <= p <= 3 ("consistent with order ~1-2"), Richardson
-from the last two levels with that p: s* = s3 + (s3 - s2) h3^p/(h2^p - h3^p), error bar
-|s* - s3|; otherwise s* = s3 (the finest) with error bar |s3 - s2|.  The time-step
-correction (mesh/4 dt/4 - mesh/4) is added to s* and its size to the error bar.  The
-error of the default is sigma_po(default)/s* - 1.
+Extrapolated value: the mesh sequence at the refined time step (default dt/4, mesh/2
+dt/4, mesh/f dt/4) gives the observed order p from (s1 - s2)/(s2 - s3) = (h1^p - h2^p)/
+(h2^p - h3^p) (h = 1/refinement).  If the sequence is monotone, 0.7 <= p <= 3
+("consistent with order ~1-2") and the result is <= 1 (sigma_mean cannot exceed the
+peak LJ traction), Richardson from the last two levels with that p: s* = s3 + (s3 - s2)
+h3^p/(h2^p - h3^p), error bar |s* - s3|; otherwise s* = s3 (the finest) with error bar
+|s3 - s2|.  The remaining time-step error, (default dt/16) - (default dt/4), is added to
+s* and its size to the error bar.  The error of the default is sigma_po(default)/s* - 1,
+split into its mesh part (default dt/4 against the mesh limit) and its time-step part
+(default against default dt/16).
 
 Raw results go to a JSON-lines file (one line per run); a rerun skips the runs already
 there, so the study can be interrupted and resumed, and ``--table-only`` just prints the
 tables from it.  The package is imported as usual; to pin one version while the package
 is being edited, run it from a ``git archive`` snapshot (PYTHONPATH=SNAPSHOT, from a
-directory that has no adhesion_db/ in it).  Workers run BLAS single-threaded (OPENBLAS_NUM_THREADS=1) and
-parallelise over runs (--jobs, at most 2 on this machine).
+directory that has no adhesion_db/ in it).  Workers run BLAS single-threaded
+(OPENBLAS_NUM_THREADS=1) and parallelise over runs (--jobs, at most 2 on this machine).
 """
 from __future__ import annotations
 
@@ -58,7 +64,9 @@ from adhesion_db.numerics import Numerics  # noqa: E402
 
 DEF = Numerics()
 #: time steps of the "dt/4" levels
-DT4 = dict(max_ddelta=DEF.max_ddelta / 4, max_dH=DEF.max_dH / 4)
+DT4 = dict(max_ddelta=DEF.max_ddelta / 4, max_dH=DEF.max_dH / 4,
+           max_dac_a0=DEF.max_dac_a0 / 4)
+DT16 = {k: v / 4 for k, v in DT4.items()}
 #: refine by 4 only while the finest mesh has at most this many unknowns (x >= 0
 #: nodes); beyond it (a/a0 = 129.69: 1300 unknowns) refine by 3 (975 unknowns)
 FINEST_UNKNOWNS = 700
@@ -120,16 +128,30 @@ def finest_factor(a_a0):
     return 4 if m.half.size <= FINEST_UNKNOWNS else 3
 
 
-def levels(case, uniform=True):
-    """[(label, numerics kwargs)] of a case, cheapest first."""
+def parse_variant(spec):
+    """"edge_a0=0.08,fine_fraction=0.25" -> numerics kwargs (floats)."""
+    out = {}
+    for item in spec.split(","):
+        key, val = item.split("=")
+        key = key.strip()
+        if key not in DEF.to_dict():
+            raise ValueError(f"unknown numerics field {key!r} in variant {spec!r}")
+        out[key] = float(val)
+    return out
+
+
+def levels(case, uniform=True, variants=()):
+    """[(label, numerics kwargs)] of a case."""
     a = case["a_a0"]
     he, hc = effective_sizes(a)
     f = finest_factor(a)
     mesh = lambda g: dict(edge_a0=he / g, center_a0=hc / g)  # noqa: E731
-    out = [("default", {}), ("default dt/4", dict(DT4)), ("mesh/2", mesh(2)),
+    out = [("default", {}), ("default dt/4", dict(DT4)), ("default dt/16", dict(DT16)),
+           ("mesh/2", mesh(2)), ("mesh/2 dt/4", {**mesh(2), **DT4}),
            (f"mesh/{f}", mesh(f)), (f"mesh/{f} dt/4", {**mesh(f), **DT4})]
     if uniform and case["uniform"]:
         out += [(f"M={M}", dict(M=M)) for M in UNIFORM_M]
+    out += [(f"var {v}", parse_variant(v)) for v in variants]
     return out
 
 
@@ -143,6 +165,8 @@ def cost_guess(case, label):
             f = (int(tok[2:]) / 330.0) ** 3
         elif tok == "dt/4":
             f *= 4
+        elif tok == "dt/16":
+            f *= 16
     return f * (case["a_a0"] / A64) ** 3 * (5 if case["k"] == 1.0 else 1)
 
 
@@ -178,9 +202,9 @@ def load(path):
     return out
 
 
-def run_all(names, path, jobs, uniform):
+def run_all(names, path, jobs, uniform, variants=()):
     done = load(path)
-    tasks = [(n, lab, kw) for n in names for lab, kw in levels(CASES[n], uniform)
+    tasks = [(n, lab, kw) for n in names for lab, kw in levels(CASES[n], uniform, variants)
              if (n, lab) not in done]
     tasks.sort(key=lambda t: -cost_guess(CASES[t[0]], t[1]))
     print(f"{len(tasks)} runs to do ({len(done)} already in {path}), {jobs} jobs", flush=True)
@@ -208,6 +232,8 @@ def run_all(names, path, jobs, uniform):
 # ----------------------------------------------------------------------------- analysis
 def observed_order(h, s):
     """p with (s1 - s2)/(s2 - s3) = (h1^p - h2^p)/(h2^p - h3^p), or nan."""
+    if not all(math.isfinite(v) for v in s):
+        return float("nan")
     d1, d2 = s[0] - s[1], s[1] - s[2]
     if d1 == 0 or d2 == 0 or d1 * d2 < 0:
         return float("nan")
@@ -219,42 +245,76 @@ def observed_order(h, s):
     return brentq(g, lo, hi)
 
 
-def extrapolate(h, s, p_lo=0.7, p_hi=3.0):
-    """(s*, error bar, p, method) from three levels of a sequence (h decreasing)."""
+def extrapolate(h, s, p_lo=0.7, p_hi=3.0, upper=math.inf):
+    """(s*, error bar, p, method) from three levels of a sequence (h decreasing).
+
+    Richardson with the observed order if the sequence is monotone, the order is in
+    [p_lo, p_hi] and s* stays below ``upper`` (a physical bound); else the finest level
+    with its last change as the error bar."""
     p = observed_order(h, s)
     if math.isfinite(p) and p_lo <= p <= p_hi:
         r = h[2] ** p / (h[1] ** p - h[2] ** p)
         sx = s[2] + (s[2] - s[1]) * r
-        return sx, abs(sx - s[2]), p, "Richardson"
+        if sx <= upper:
+            return sx, abs(sx - s[2]), p, "Richardson"
     return s[2], abs(s[2] - s[1]), p, "finest"
 
 
-def analyse(name, res):
+#: sigma_mean <= 1 on a graded mesh (half hats at the edges, |traction| <= sigma0)
+SIGMA_MAX = 1.0
+
+
+def analyse(name, res, variants=()):
+    """The reference of a case and the errors of the default (and of the variants).
+
+    Mesh: Richardson on the graded sequence at the refined time step (default dt/4,
+    mesh/2 dt/4, mesh/f dt/4).  Time step: the change from dt/4 to dt/16 on the default
+    mesh is added (as a correction and to the error bar).  The default-time-step mesh
+    sequence (default, mesh/2, mesh/f) is shown too."""
     c = CASES[name]
     f = finest_factor(c["a_a0"])
     get = lambda lab: res.get((name, lab), {}).get("sigma_po", float("nan"))  # noqa: E731
-    s0, s0t, s2, sf, sft = (get("default"), get("default dt/4"), get("mesh/2"),
-                            get(f"mesh/{f}"), get(f"mesh/{f} dt/4"))
     row = dict(case=name, a_a0=c["a_a0"], b_a0=c["b_a0"], rate=c["rate"], k=c["k"],
-               protocol=c["protocol"], default=s0, default_dt4=s0t, mesh2=s2, finest=sf,
-               finest_dt4=sft, finest_level=f)
-    sx, bar, p, how = extrapolate([1.0, 0.5, 1.0 / f], [s0, s2, sf])
-    dt_corr = sft - sf if math.isfinite(sft) else 0.0
-    row.update(p=p, method=how, extrapolated=sx + dt_corr, err_bar=bar + abs(dt_corr))
-    row["err_default_pct"] = 100 * (s0 / row["extrapolated"] - 1)
-    row["err_bar_pct"] = 100 * row["err_bar"] / row["extrapolated"]
-    row["dt_err_default_pct"] = 100 * (s0 / s0t - 1)
-    row["mesh_err_finest_pct"] = 100 * (sf / (sx) - 1) if math.isfinite(sx) else float("nan")
+               protocol=c["protocol"], finest_level=f,
+               default=get("default"), default_dt4=get("default dt/4"),
+               default_dt16=get("default dt/16"), mesh2=get("mesh/2"),
+               mesh2_dt4=get("mesh/2 dt/4"), finest=get(f"mesh/{f}"),
+               finest_dt4=get(f"mesh/{f} dt/4"))
+    h = [1.0, 0.5, 1.0 / f]
+    sx, bar, p, how = extrapolate(h, [row["default_dt4"], row["mesh2_dt4"], row["finest_dt4"]],
+                                  upper=SIGMA_MAX)
+    dt_corr = row["default_dt16"] - row["default_dt4"]
+    if not math.isfinite(dt_corr):
+        dt_corr = 0.0
+    ref = sx + dt_corr
+    row.update(p=p, method=how, extrapolated=ref, err_bar=bar + abs(dt_corr),
+               dt_corr_pct=100 * dt_corr / ref)
+    row["err_bar_pct"] = 100 * row["err_bar"] / ref
+    row["err_default_pct"] = 100 * (row["default"] / ref - 1)
+    # the default's error split: time step (against dt/16 on its mesh) and mesh (dt/4)
+    row["dt_err_default_pct"] = 100 * (row["default"] / row["default_dt16"] - 1)
+    row["mesh_err_default_pct"] = 100 * (row["default_dt4"] / sx - 1)
+    # the same order fitted to the default-time-step sequence (for the table only)
+    row["p_dflt_dt"] = observed_order(h, [row["default"], row["mesh2"], row["finest"]])
     uni = [get(f"M={M}") for M in UNIFORM_M]
     row.update({f"M{M}": v for M, v in zip(UNIFORM_M, uni)})
     if all(math.isfinite(v) for v in uni):
         ux, ubar, up, uhow = extrapolate([1 / M for M in UNIFORM_M], uni, 0.5, 3.0)
         row.update(uniform_extrap=ux, uniform_p=up, uniform_method=uhow,
-                   uniform_vs_graded_pct=100 * (ux / row["extrapolated"] - 1))
+                   uniform_vs_graded_pct=100 * (ux / ref - 1),
+                   M1600_err_pct=100 * (uni[-1] / ref - 1))
     d = res.get((name, "default"), {})
     row.update(status=d.get("status", "missing"), n_unknowns=d.get("n_unknowns"),
                wall_default=d.get("wall_time"), n_steps=d.get("n_steps"),
-               n_snaps=d.get("n_snaps"))
+               n_newton=d.get("n_newton"), n_snaps=d.get("n_snaps"))
+    fl = res.get((name, f"mesh/{f} dt/4"), {})
+    row.update(n_unknowns_finest=fl.get("n_unknowns"), wall_finest=fl.get("wall_time"))
+    for v in variants:
+        r = res.get((name, f"var {v}"), {})
+        row[f"var {v}"] = 100 * (r.get("sigma_po", float("nan")) / ref - 1)
+        row[f"var {v} steps"] = r.get("n_steps")
+        row[f"var {v} wall"] = r.get("wall_time")
+        row[f"var {v} unknowns"] = r.get("n_unknowns")
     bad = [lab for (n, lab), r in res.items() if n == name and r.get("status") != "detached"]
     row["not_detached"] = ",".join(bad)
     return row
@@ -276,33 +336,65 @@ def markdown(rows, cols):
 
 MAIN_COLS = [("case", "case", ""), ("a/a0", "a_a0", ".4g"), ("b/a0", "b_a0", ".4g"),
              ("r", "rate", "g"), ("k", "k", "g"), ("prot", "protocol", ""),
-             ("default", "default", ".5f"), ("dflt dt/4", "default_dt4", ".5f"),
-             ("mesh/2", "mesh2", ".5f"), ("mesh/f", "finest", ".5f"), ("f", "finest_level", "d"),
-             ("mesh/f dt/4", "finest_dt4", ".5f"), ("p", "p", ".2f"), ("method", "method", ""),
-             ("extrapolated", "extrapolated", ".5f"), ("+-", "err_bar_pct", ".3f"),
+             ("default", "default", ".5f"), ("mesh/2", "mesh2", ".5f"),
+             ("mesh/f", "finest", ".5f"), ("f", "finest_level", "d"),
+             ("dflt dt/4", "default_dt4", ".5f"), ("dflt dt/16", "default_dt16", ".5f"),
+             ("mesh/2 dt/4", "mesh2_dt4", ".5f"), ("mesh/f dt/4", "finest_dt4", ".5f"),
+             ("p", "p", ".2f"), ("method", "method", ""),
+             ("extrapolated", "extrapolated", ".5f"), ("+- %", "err_bar_pct", ".3f"),
              ("err default %", "err_default_pct", "+.3f"),
-             ("dt err dflt %", "dt_err_default_pct", "+.3f")]
+             ("of it: mesh %", "mesh_err_default_pct", "+.3f"),
+             ("time step %", "dt_err_default_pct", "+.3f")]
 EXTRA_COLS = [("case", "case", ""), ("unknowns", "n_unknowns", ""),
-              ("steps", "n_steps", ""), ("snaps", "n_snaps", ""),
+              ("steps", "n_steps", ""), ("Newton", "n_newton", ""), ("snaps", "n_snaps", ""),
               ("wall dflt s", "wall_default", ".2f"), ("status", "status", ""),
+              ("finest unknowns", "n_unknowns_finest", ""),
+              ("wall finest dt/4 s", "wall_finest", ".0f"),
               ("runs not detached", "not_detached", "")]
 UNI_COLS = [("case", "case", ""), ("M=400", "M400", ".5f"), ("M=800", "M800", ".5f"),
-            ("M=1600", "M1600", ".5f"), ("p", "uniform_p", ".2f"),
-            ("method", "uniform_method", ""), ("uniform extrap.", "uniform_extrap", ".5f"),
+            ("M=1600", "M1600", ".5f"), ("M=1600 err %", "M1600_err_pct", "+.3f"),
+            ("p", "uniform_p", ".2f"), ("method", "uniform_method", ""),
+            ("uniform extrap.", "uniform_extrap", ".5f"),
             ("graded extrap.", "extrapolated", ".5f"),
             ("uniform vs graded %", "uniform_vs_graded_pct", "+.3f")]
 
 
-def report(names, res):
-    rows = [analyse(n, res) for n in names]
+def report(names, res, variants=()):
+    rows = [analyse(n, res, variants) for n in names]
     print("\n## sigma_po per refinement level (f: finest refinement factor)\n")
     print(markdown(rows, MAIN_COLS))
-    print("\n## default runs\n")
+    print("\n## default runs (wall times on a shared machine: indicative)\n")
     print(markdown(rows, EXTRA_COLS))
     urows = [r for r in rows if "uniform_extrap" in r]
     if urows:
         print("\n## uniform full-triangle meshes (the paper's scheme), independent check\n")
         print(markdown(urows, UNI_COLS))
+    if variants:
+        print("\n## variants of the default (error % against the extrapolated value; "
+              "steps of the run)\n")
+        cols = [("case", "case", ""), ("default", "err_default_pct", "+.3f"),
+                ("steps", "n_steps", "")]
+        for v in variants:
+            cols += [(v, f"var {v}", "+.3f"), ("steps", f"var {v} steps", "")]
+        print(markdown(rows, cols))
+        summ = []
+        for v in variants + ("",):
+            key = f"var {v}" if v else "err_default_pct"
+            e = [abs(r[key]) for r in rows if math.isfinite(r.get(key, math.nan))]
+            st = [r[f"var {v} steps" if v else "n_steps"] or 0 for r in rows]
+            st0 = [r["n_steps"] or 0 for r in rows]
+            un = [r.get(f"var {v} unknowns" if v else "n_unknowns") or 0 for r in rows]
+            wl = [r.get(f"var {v} wall" if v else "wall_default") or 0 for r in rows]
+            if e:
+                summ.append(dict(variant=v or "(default)", max_err=max(e),
+                                 n_over=sum(x > 0.5 for x in e), steps=sum(st) / max(sum(st0), 1),
+                                 unknowns=max(un), wall=sum(wl)))
+        print()
+        print(markdown(summ, [("variant", "variant", ""), ("max abs err %", "max_err", ".3f"),
+                              ("cases over 0.5 %", "n_over", "d"),
+                              ("steps / default", "steps", ".2f"),
+                              ("max unknowns", "unknowns", ""),
+                              ("sum of wall s (indicative)", "wall", ".1f")]))
     errs = [(abs(r["err_default_pct"]), r["case"]) for r in rows
             if math.isfinite(r["err_default_pct"])]
     if errs:
@@ -339,6 +431,9 @@ def main(argv=None):
     ap.add_argument("--no-uniform", action="store_true", help="skip the uniform M sequence")
     ap.add_argument("--table-only", action="store_true", help="no runs, tables from --out")
     ap.add_argument("--list", action="store_true", help="list the cases and their levels")
+    ap.add_argument("--variant", action="append", default=[],
+                    help="a variant of the default numerics, e.g. 'fine_fraction=0.25' or "
+                         "'edge_a0=0.08,max_dH=0.025', run on every case (repeatable)")
     a = ap.parse_args(argv)
     names = QUICK if a.quick else (a.cases.split(",") if a.cases else list(CASES))
     unknown = [n for n in names if n not in CASES]
@@ -346,15 +441,16 @@ def main(argv=None):
         ap.error(f"unknown case(s) {unknown}; known: {', '.join(CASES)}")
     if a.list:
         for n in names:
-            print(n, CASES[n], [lab for lab, _ in levels(CASES[n], not a.no_uniform)])
+            print(n, CASES[n], [lab for lab, _ in levels(CASES[n], not a.no_uniform, a.variant)])
         return
     print(f"# convergence of sigma_po: {platform.node()}, {os.cpu_count()} cpus, "
           f"python {sys.version.split()[0]}, numpy {np.__version__}, "
           f"{time.strftime('%Y-%m-%d %H:%M')}")
     print(f"# default numerics: {json.dumps(DEF.to_dict(), sort_keys=True)}")
     print(f"# package: {provenance()}")
-    res = load(a.out) if a.table_only else run_all(names, a.out, a.jobs, not a.no_uniform)
-    report(names, res)
+    res = load(a.out) if a.table_only else run_all(names, a.out, a.jobs, not a.no_uniform,
+                                                   a.variant)
+    report(names, res, tuple(a.variant))
 
 
 if __name__ == "__main__":
