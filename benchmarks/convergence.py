@@ -30,9 +30,15 @@ dt/4, mesh/f dt/4) gives the observed order p from (s1 - s2)/(s2 - s3) = (h1^p -
 peak LJ traction), Richardson from the last two levels with that p: s* = s3 + (s3 - s2)
 h3^p/(h2^p - h3^p), error bar |s* - s3|; otherwise s* = s3 (the finest) with error bar
 |s3 - s2|.  The remaining time-step error, (default dt/16) - (default dt/4), is added to
-s* and its size to the error bar.  The error of the default is sigma_po(default)/s* - 1,
-split into its mesh part (default dt/4 against the mesh limit) and its time-step part
-(default against default dt/16).
+s* and its size to the error bar, and s* is capped at 1.  The error of the default is
+sigma_po(default)/s* - 1, split into its mesh part (default dt/4 against the mesh limit)
+and its time-step part (default against default dt/16).
+
+``--scan``: thin layers detach uniformly (cohesive regime), and the peak of sigma_mean is
+then the smooth, sharp maximum of the LJ law: its sampled maximum depends on where the
+steps happen to fall, so a few cases cannot bound the error.  The scan runs 143 such
+cases (a/a0 x b/a0 <= 1 x 13 rates, T2; T4 and T6) with the default, the variants, and
+the default mesh at dt/16 as the reference.
 
 Raw results go to a JSON-lines file (one line per run); a rerun skips the runs already
 there, so the study can be interrupted and resumed, and ``--table-only`` just prints the
@@ -172,9 +178,8 @@ def cost_guess(case, label):
 
 # ----------------------------------------------------------------------------- running
 def run_one(task):
-    name, label, kw = task
+    name, c, label, kw = task
     from adhesion_db.solver import simulate
-    c = CASES[name]
     t0 = time.perf_counter()
     try:
         ds = simulate(c["a_a0"], c["b_a0"], c["rate"], protocol=c["protocol"], k=c["k"],
@@ -202,11 +207,13 @@ def load(path):
     return out
 
 
-def run_all(names, path, jobs, uniform, variants=()):
+def run_all(names, path, jobs, uniform, variants=(), cases=None, level_fn=None):
+    cases = CASES if cases is None else cases
+    level_fn = levels if level_fn is None else level_fn
     done = load(path)
-    tasks = [(n, lab, kw) for n in names for lab, kw in levels(CASES[n], uniform, variants)
-             if (n, lab) not in done]
-    tasks.sort(key=lambda t: -cost_guess(CASES[t[0]], t[1]))
+    tasks = [(n, cases[n], lab, kw) for n in names
+             for lab, kw in level_fn(cases[n], uniform, variants) if (n, lab) not in done]
+    tasks.sort(key=lambda t: -cost_guess(t[1], t[2]))
     print(f"{len(tasks)} runs to do ({len(done)} already in {path}), {jobs} jobs", flush=True)
     t0 = time.perf_counter()
     with open(path, "a") as fh:
@@ -287,6 +294,8 @@ def analyse(name, res, variants=()):
     if not math.isfinite(dt_corr):
         dt_corr = 0.0
     ref = sx + dt_corr
+    if ref > SIGMA_MAX:       # the dt correction of a noisy (thin-layer) case overshoots
+        ref, how = SIGMA_MAX, how + ", capped at 1"
     row.update(p=p, method=how, extrapolated=ref, err_bar=bar + abs(dt_corr),
                dt_corr_pct=100 * dt_corr / ref)
     row["err_bar_pct"] = 100 * row["err_bar"] / ref
@@ -405,6 +414,68 @@ def report(names, res, variants=()):
     return rows
 
 
+# ----------------------------------------------------------------------------- scan
+#: thin layers (near-cohesive, uniform detachment): the peak of sigma_mean is smooth and
+#: sharp (the LJ maximum), so its sampled maximum depends on where the steps fall
+SCAN_A = (A32, A64, A130)
+SCAN_B = (0.3, 0.5, 1.0)
+SCAN_RATES = tuple(float(f"{r:.4g}") for r in np.logspace(-1, 2, 13))
+
+
+def scan_cases():
+    out = {}
+    for a in SCAN_A:
+        for b in SCAN_B:
+            for r in SCAN_RATES:
+                out[f"scan-a{a:g}-b{b:g}-r{r:g}-T2"] = _case(a, b, r)
+    for prot in ("T4", "T6"):
+        for r in SCAN_RATES:
+            out[f"scan-a{A64:g}-b0.3242-r{r:g}-{prot}"] = _case(A64, 0.3242, r, protocol=prot)
+    return out
+
+
+def scan_levels(case, uniform=False, variants=()):
+    return ([("default", {}), ("default dt/16", dict(DT16))]
+            + [(f"var {v}", parse_variant(v)) for v in variants])
+
+
+def scan_report(cases, res, variants):
+    """Errors against the default mesh at dt/16 (capped at sigma_mean = 1)."""
+    rows = []
+    for n, c in cases.items():
+        ref = res.get((n, "default dt/16"), {}).get("sigma_po", math.nan)
+        ref = min(ref, SIGMA_MAX)
+        row = dict(case=n, ref=ref)
+        for lab in ["default"] + [f"var {v}" for v in variants]:
+            r = res.get((n, lab), {})
+            row[lab] = 100 * (r.get("sigma_po", math.nan) / ref - 1)
+            row[lab + " steps"] = r.get("n_steps")
+            row[lab + " wall"] = r.get("wall_time")
+        rows.append(row)
+    summ = []
+    for lab in ["default"] + [f"var {v}" for v in variants]:
+        e = np.array([abs(r[lab]) for r in rows if math.isfinite(r[lab])])
+        if e.size == 0:
+            continue
+        worst = max(rows, key=lambda r: abs(r[lab]) if math.isfinite(r[lab]) else -1)
+        st = sum(r[lab + " steps"] or 0 for r in rows) / max(
+            sum(r["default steps"] or 0 for r in rows), 1)
+        summ.append(dict(level=lab, n=e.size, max=e.max(), worst=worst["case"],
+                         p95=float(np.percentile(e, 95)), median=float(np.median(e)),
+                         over05=int((e > 0.5).sum()), over01=int((e > 0.1).sum()),
+                         steps=st, wall=sum(r[lab + " wall"] or 0 for r in rows)))
+    print(f"\n## thin-layer scan: {len(rows)} cases (a/a0 {SCAN_A}, b/a0 {SCAN_B}, "
+          f"13 rates 0.1-100, T2; T4, T6 at b/a0 = 0.3242), |error| % against the default "
+          f"mesh at dt/16\n")
+    print(markdown(summ, [("numerics", "level", ""), ("runs", "n", "d"),
+                          ("max |err| %", "max", ".3f"), ("worst case", "worst", ""),
+                          ("95th pct %", "p95", ".3f"), ("median %", "median", ".3f"),
+                          ("> 0.5 %", "over05", "d"), ("> 0.1 %", "over01", "d"),
+                          ("steps / default", "steps", ".2f"),
+                          ("sum of wall s", "wall", ".0f")]))
+    return rows
+
+
 def provenance():
     """Where adhesion_db is imported from, and its git commit (or a COMMIT file next to
     it, for a snapshot made with ``git archive``)."""
@@ -434,7 +505,18 @@ def main(argv=None):
     ap.add_argument("--variant", action="append", default=[],
                     help="a variant of the default numerics, e.g. 'fine_fraction=0.25' or "
                          "'edge_a0=0.08,max_dH=0.025', run on every case (repeatable)")
+    ap.add_argument("--scan", action="store_true",
+                    help="instead of the cases: the thin-layer peak-sampling scan (default, "
+                         "the variants, and the default mesh at dt/16 as reference)")
     a = ap.parse_args(argv)
+    if a.scan:
+        cases = scan_cases()
+        names = list(cases)
+        print(f"# thin-layer scan, package: {provenance()}")
+        res = load(a.out) if a.table_only else run_all(
+            names, a.out, a.jobs, False, a.variant, cases=cases, level_fn=scan_levels)
+        scan_report(cases, res, tuple(a.variant))
+        return
     names = QUICK if a.quick else (a.cases.split(",") if a.cases else list(CASES))
     unknown = [n for n in names if n not in CASES]
     if unknown:
