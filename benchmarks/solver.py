@@ -9,9 +9,12 @@ Methods, on the cases of benchmarks/convergence.py:
 * ``paper``    : the paper's discretisation, uniform full-triangle mesh M = 200 with small
   steps (max_ddelta = 0.005, max_dH = 0.0125; our Newton factorises the dense Hessian
   afresh at every iteration, as the paper does);
-* ``paper M=…``: the same on finer uniform meshes (M = 400, 800, 1600), on the cases of
-  ``--equal-error``, to find the M at which the paper's method reaches the error of the
-  default (the speed-up at equal error).
+* ``paper M=…``: the same on finer uniform meshes (M = 400, 800, 1600, stopping at the
+  first M as accurate as the default), on the cases of ``--equal-error``, to find the M
+  at which the paper's method reaches the error of the default (the speed-up at equal
+  error).  From M = 800 on there is one run only: the matrix is built and timed first,
+  the run is timed warm, and cold = build + warm.  ``max_steps`` is lifted for the
+  paper's method (its small steps need more than the default 20000 on thick layers).
 
 Each (case, method) runs in its own subprocess (BLAS single-threaded), so that its peak
 resident memory (resource.getrusage ru_maxrss) is its own: first a cold run (which builds
@@ -35,7 +38,10 @@ import time
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 
-PAPER_STEPS = dict(max_ddelta=0.005, max_dH=0.0125)
+PAPER_STEPS = dict(max_ddelta=0.005, max_dH=0.0125, max_steps=10_000_000)
+#: from this M on, one run only: the matrix is built (and timed) first, then the run is
+#: timed warm, and cold = build + warm
+PREBUILD_M = 800
 UNIFORM_M = (400, 800, 1600)
 EQUAL_ERROR = ["std", "b300-r0.1", "E0-b6.48"]
 TARGETS = dict(std_time=0.5, std_err=0.1, time=2.0, err=0.5, speedup=10.0, rss=300.0)
@@ -68,10 +74,20 @@ def child(spec):
                       Sigma0=0.05, **kw)
         return time.perf_counter() - t0, ds
 
-    cold, ds = once()
-    warm = []
+    if kw.get("M", 0) >= PREBUILD_M:
+        from adhesion_db.greens import layer_compliance, make_foundation, uniform_mesh
+        t0 = time.perf_counter()
+        layer_compliance(uniform_mesh(kw["M"], "full"), c["b_a0"] / c["a_a0"],
+                         make_foundation("frictionless"))
+        build = time.perf_counter() - t0
+        wt, ds = once()
+        cold, warm = build + wt, [wt]
+        spec = dict(spec, repeat=0)
+    else:
+        cold, ds = once()
+        warm = []
     budget = spec.get("warm_budget", 20.0)
-    for _ in range(spec["repeat"]):
+    for _ in range(spec["repeat"] if not warm else 0):
         if warm and sum(warm) + warm[-1] > budget:
             break
         if not warm and cold > budget:     # long runs: one warm run only
@@ -218,7 +234,7 @@ def main(argv=None):
     names = cv.QUICK if a.quick else (a.cases.split(",") if a.cases else list(cv.CASES))
     eqn = [n for n in a.equal_error.split(",") if n and n in names]
     tasks = [(n, m) for n in names for m in a.methods.split(",")]
-    tasks += [(n, f"paper M={M}") for n in eqn for M in UNIFORM_M]
+    eq_tasks = [(n, f"paper M={M}") for n in eqn for M in UNIFORM_M]
     print(f"# solver speed: {platform.node()}, {os.cpu_count()} cpus, "
           f"{_cpu_model()}, python {sys.version.split()[0]}, {time.strftime('%Y-%m-%d %H:%M')}")
     print(f"# package: {cv.provenance()}; load average at start: {os.getloadavg()}")
@@ -228,23 +244,35 @@ def main(argv=None):
             if line.strip():
                 r = json.loads(line)
                 done[(r["case"], r["method"])] = r
+    ref = references(a.ref, names)
+
+    def reached(n):
+        """The paper's method on case n already as accurate as the default."""
+        d = done.get((n, "default"))
+        if n not in ref or not d or "sigma_po" not in d:
+            return False
+        e0 = abs(d["sigma_po"] / ref[n][0] - 1)
+        return any(abs(r["sigma_po"] / ref[n][0] - 1) <= e0 for (cn, m), r in done.items()
+                   if cn == n and m.startswith("paper") and "sigma_po" in r)
+
     if not a.table_only:
         with open(a.out, "a") as fh:
-            for i, (n, m) in enumerate(tasks, 1):
+            for i, (n, m) in enumerate(tasks + eq_tasks, 1):
                 if (n, m) in done:
                     continue
+                if (n, m) in eq_tasks and reached(n):
+                    continue            # a coarser M already reaches the default's error
                 r = run_child(n, m, a.repeat)
                 r["loadavg"] = os.getloadavg()[0]
                 fh.write(json.dumps(r) + "\n")
                 fh.flush()
                 done[(n, m)] = r
-                print(f"[{i}/{len(tasks)}] {n:<16}{m:<16} "
+                print(f"[{i}/{len(tasks) + len(eq_tasks)}] {n:<16}{m:<16} "
                       + (f"cold {r['cold']:.3f} s warm {r['warm']:.3f} s sigma_po "
                          f"{r['sigma_po']:.5f} rss {r['rss_peak']:.0f} MB {r['status']}"
                          if "warm" in r else r["status"]), flush=True)
-    ref = references(a.ref, names)
     rows = []
-    for n, m in tasks:
+    for n, m in tasks + [t for t in eq_tasks if t in done]:
         r = dict(done.get((n, m), dict(case=n, method=m, status="missing")))
         if n in ref and "sigma_po" in r:
             r["err_pct"] = 100 * (r["sigma_po"] / ref[n][0] - 1)
