@@ -9,8 +9,9 @@ Methods, on the cases of benchmarks/convergence.py:
 * ``paper``    : the paper's discretisation, uniform full-triangle mesh M = 200 with small
   steps (max_ddelta = 0.005, max_dH = 0.0125; our Newton factorises the dense Hessian
   afresh at every iteration, as the paper does);
+* ``var SPEC`` (--variant): a candidate default, e.g. 'edge_a0=0.08,max_dH=0.0125';
 * ``paper M=…``: the same on finer uniform meshes (M = 400, 800, 1600, stopping at the
-  first M as accurate as the default), on the cases of ``--equal-error``, to find the M
+  first M as accurate as the default and every variant), on the cases of ``--equal-error``, to find the M
   at which the paper's method reaches the error of the default (the speed-up at equal
   error).  From M = 800 on there is one run only: the matrix is built and timed first,
   the run is timed warm, and cold = build + warm.  ``max_steps`` is lifted for the
@@ -43,7 +44,7 @@ PAPER_STEPS = dict(max_ddelta=0.005, max_dH=0.0125, max_steps=10_000_000)
 #: timed warm, and cold = build + warm
 PREBUILD_M = 800
 UNIFORM_M = (400, 800, 1600)
-EQUAL_ERROR = ["std", "b300-r0.1", "E0-b6.48"]
+EQUAL_ERROR = ["std", "r0.1", "b300", "b300-r0.1", "E0-b6.48"]
 TARGETS = dict(std_time=0.5, std_err=0.1, time=2.0, err=0.5, speedup=10.0, rss=300.0)
 
 
@@ -54,6 +55,9 @@ def method_kwargs(method):
         return dict(M=200, **PAPER_STEPS)
     if method.startswith("paper M="):
         return dict(M=int(method.split("=")[1]), **PAPER_STEPS)
+    if method.startswith("var "):
+        from convergence import parse_variant
+        return parse_variant(method[4:])
     raise ValueError(method)
 
 
@@ -143,72 +147,81 @@ COLS = [("case", "case", ""), ("method", "method", ""), ("unknowns", "n_unknowns
         ("status", "status", "")]
 
 
-def summarise(rows, names):
+def _equal_error(by, n, base):
+    """One line: the first uniform M of the paper's method as accurate as ``base`` on n."""
+    b = by.get((n, base))
+    if not b or "err_pct" not in b or "warm" not in b:
+        return None
+    seq = [by.get((n, "paper"))] + [by.get((n, f"paper M={M}")) for M in UNIFORM_M]
+    seq = [r for r in seq if r and "err_pct" in r and "warm" in r]
+    if not seq:
+        return None
+    target = abs(b["err_pct"])
+    hit = next((r for r in seq if abs(r["err_pct"]) <= target), None)
+    fin = seq[-1]
+    if hit:
+        x = hit["warm"] / b["warm"]
+        return x, (f"{n}: reached at {hit['method']} ({hit['err_pct']:+.3f} % vs "
+                   f"{b['err_pct']:+.3f} %, {hit['warm']:.2f} s vs {b['warm']:.3f} s): "
+                   f"{x:.1f}x")
+    if fin["method"] == "paper":
+        return None                     # not refined beyond M = 200: no statement
+    x = fin["warm"] / b["warm"]
+    return x, (f"{n}: not reached up to {fin['method']} ({fin['err_pct']:+.3f} % vs "
+               f"{b['err_pct']:+.3f} %, {fin['warm']:.2f} s vs {b['warm']:.3f} s): "
+               f"> {x:.0f}x")
+
+
+def summarise(rows, names, bases=("default",)):
     from convergence import markdown
     print("\n## runs (warm: best of the warm runs; cold: first run, builds the matrix)\n")
     print(markdown(rows, COLS))
     by = {(r["case"], r["method"]): r for r in rows}
-    lines = []
-    d = [r for r in rows if r["method"] == "default" and "warm" in r]
-    if "std" in names and ("std", "default") in by and "warm" in by[("std", "default")]:
-        s = by[("std", "default")]
-        ok = s["warm"] <= TARGETS["std_time"] and abs(s.get("err_pct", math.inf)) <= TARGETS["std_err"]
-        lines.append(f"standard case: {s['warm']:.3f} s warm ({s['cold']:.3f} s cold), error "
-                     f"{s.get('err_pct', float('nan')):+.3f} % -> target <= "
-                     f"{TARGETS['std_time']} s, <= {TARGETS['std_err']} %: "
-                     f"{'met' if ok else 'MISSED'}")
-    if d:
-        slow = [f"{r['case']} ({r['warm']:.2f} s)" for r in d if r["warm"] > TARGETS["time"]]
+    T = TARGETS
+    print("\n## summary\n")
+    rss_all = [r for r in rows if "rss_peak" in r]
+    for base in bases:
+        d = [r for r in rows if r["method"] == base and "warm" in r]
+        if not d:
+            continue
+        print(f"### {base}\n")
+        s = by.get(("std", base))
+        if s and "warm" in s:
+            ok = s["warm"] <= T["std_time"] and abs(s.get("err_pct", math.inf)) <= T["std_err"]
+            print(f"- standard case: {s['warm']:.3f} s warm ({s['cold']:.3f} s cold), error "
+                  f"{s.get('err_pct', float('nan')):+.3f} % (target <= {T['std_time']} s, "
+                  f"<= {T['std_err']} %): {'met' if ok else 'MISSED'}")
+        slow = [f"{r['case']} ({r['warm']:.2f} s)" for r in d if r["warm"] > T["time"]]
         bad = [f"{r['case']} ({r['err_pct']:+.3f} %)" for r in d
-               if abs(r.get("err_pct", 0.0)) > TARGETS["err"]]
+               if abs(r.get("err_pct", 0.0)) > T["err"]]
         tmax = max(d, key=lambda r: r["warm"])
         emax = max(d, key=lambda r: abs(r.get("err_pct", 0.0)))
-        lines.append(f"default, all {len(d)} cases: max warm time {tmax['warm']:.2f} s "
-                     f"({tmax['case']}), max |error| {abs(emax.get('err_pct', float('nan'))):.3f} % "
-                     f"({emax['case']}); over {TARGETS['time']} s: {', '.join(slow) or 'none'}; "
-                     f"over {TARGETS['err']} %: {', '.join(bad) or 'none'}")
-    pm = [r for r in rows if r["method"] == "paper" and "warm" in r]
-    if pm:
+        print(f"- all {len(d)} cases: max warm time {tmax['warm']:.2f} s ({tmax['case']}), "
+              f"max |error| {abs(emax.get('err_pct', float('nan'))):.3f} % ({emax['case']}); "
+              f"over {T['time']} s: {', '.join(slow) or 'none'}; over {T['err']} %: "
+              f"{', '.join(bad) or 'none'}")
+        mx = max(d, key=lambda r: r.get("rss_peak", 0))
+        print(f"- peak RSS: max {mx['rss_peak']:.0f} MB ({mx['case']}; target <= {T['rss']:.0f}"
+              f" MB: {'met' if mx['rss_peak'] <= T['rss'] else 'MISSED'}); after the imports "
+              f"alone ~{d[0]['rss_import']:.0f} MB")
         ratio = [by[(r["case"], "paper")]["warm"] / r["warm"] for r in d
-                 if (r["case"], "paper") in by and "warm" in by[(r["case"], "paper")]]
-        lines.append(f"paper M=200 / default, warm time: median {sorted(ratio)[len(ratio) // 2]:.1f}x, "
-                     f"min {min(ratio):.1f}x, max {max(ratio):.1f}x")
-    rss = [r["rss_peak"] for r in rows if "rss_peak" in r]
-    if rss:
-        big = max((r for r in rows if "rss_peak" in r), key=lambda r: r["rss_peak"])
-        lines.append(f"peak RSS: max {big['rss_peak']:.0f} MB ({big['case']}, {big['method']}); "
-                     f"default runs max {max(r['rss_peak'] for r in d):.0f} MB "
-                     f"(Python + numpy + xarray after import: ~{d[0]['rss_import']:.0f} MB)"
-                     if d else "")
-    # equal error
-    eq = []
-    for n in names:
-        base = by.get((n, "default"))
-        if not base or "err_pct" not in base:
-            continue
-        seq = [by.get((n, "paper"))] + [by.get((n, f"paper M={M}")) for M in UNIFORM_M]
-        seq = [r for r in seq if r and "err_pct" in r]
-        if len(seq) < 2:
-            continue
-        target = max(abs(base["err_pct"]), 1e-9)
-        hit = next((r for r in seq if abs(r["err_pct"]) <= target), None)
-        hit05 = next((r for r in seq if abs(r["err_pct"]) <= TARGETS["err"]), None)
-        fin = seq[-1]
-        if hit:
-            s = (f"{n}: the paper's method reaches the default's |error| "
-                 f"{target:.3f} % at {hit['method']} ({hit['warm']:.2f} s): "
-                 f"{hit['warm'] / base['warm']:.0f}x the default's {base['warm']:.3f} s")
-        else:
-            s = (f"{n}: the paper's method does not reach the default's |error| {target:.3f} % "
-                 f"up to {fin['method']} ({fin['err_pct']:+.3f} %, {fin['warm']:.2f} s): "
-                 f"speed-up > {fin['warm'] / base['warm']:.0f}x")
-        if hit05:
-            s += (f"; it reaches 0.5 % at {hit05['method']} ({hit05['warm']:.2f} s, "
-                  f"{hit05['warm'] / base['warm']:.0f}x)")
-        eq.append(s)
-    print("\n## summary\n")
-    for line in lines + eq:
-        print("- " + line)
+                 if "warm" in by.get((r["case"], "paper"), {})]
+        if ratio:
+            ratio.sort()
+            print(f"- paper M=200 / {base}, warm time: median {ratio[len(ratio) // 2]:.1f}x, "
+                  f"min {ratio[0]:.1f}x, max {ratio[-1]:.1f}x")
+        eq = [e for e in (_equal_error(by, n, base) for n in names) if e]
+        if eq:
+            worst = min(x for x, _ in eq)
+            print(f"- at equal error (the first uniform M of the paper's method as accurate as "
+                  f"{base}; target >= {T['speedup']:.0f}x), worst {worst:.1f}x:")
+            for x, line in eq:
+                print(f"  - {line}{'' if x >= T['speedup'] else '  <- below target'}")
+        print()
+    if rss_all:
+        big = max(rss_all, key=lambda r: r["rss_peak"])
+        print(f"largest peak RSS of any run: {big['rss_peak']:.0f} MB ({big['case']}, "
+              f"{big['method']})")
 
 
 def main(argv=None):
@@ -222,6 +235,10 @@ def main(argv=None):
                     help="cases also run with the paper's method at M = 400, 800, 1600 "
                          "('' for none)")
     ap.add_argument("--methods", default="default,paper", help="methods on every case")
+    ap.add_argument("--variant", action="append", default=[],
+                    help="also a variant of the default numerics on every case, e.g. "
+                         "'edge_a0=0.08,max_dH=0.0125' (repeatable); it is a base of the "
+                         "summary like the default")
     ap.add_argument("--repeat", type=int, default=3, help="warm runs (at most)")
     ap.add_argument("--out", default="solver_bench.jsonl",
                     help="JSON-lines file of the results (resumed if it exists)")
@@ -233,7 +250,8 @@ def main(argv=None):
     import convergence as cv
     names = cv.QUICK if a.quick else (a.cases.split(",") if a.cases else list(cv.CASES))
     eqn = [n for n in a.equal_error.split(",") if n and n in names]
-    tasks = [(n, m) for n in names for m in a.methods.split(",")]
+    bases = ["default"] + [f"var {v}" for v in a.variant]
+    tasks = [(n, m) for n in names for m in a.methods.split(",") + bases[1:]]
     eq_tasks = [(n, f"paper M={M}") for n in eqn for M in UNIFORM_M]
     print(f"# solver speed: {platform.node()}, {os.cpu_count()} cpus, "
           f"{_cpu_model()}, python {sys.version.split()[0]}, {time.strftime('%Y-%m-%d %H:%M')}")
@@ -247,11 +265,12 @@ def main(argv=None):
     ref = references(a.ref, names)
 
     def reached(n):
-        """The paper's method on case n already as accurate as the default."""
-        d = done.get((n, "default"))
-        if n not in ref or not d or "sigma_po" not in d:
+        """The paper's method on case n already as accurate as every base (the default and
+        the variants)."""
+        ds = [done.get((n, b)) for b in bases]
+        if n not in ref or not all(d and "sigma_po" in d for d in ds):
             return False
-        e0 = abs(d["sigma_po"] / ref[n][0] - 1)
+        e0 = min(abs(d["sigma_po"] / ref[n][0] - 1) for d in ds)
         return any(abs(r["sigma_po"] / ref[n][0] - 1) <= e0 for (cn, m), r in done.items()
                    if cn == n and m.startswith("paper") and "sigma_po" in r)
 
@@ -278,7 +297,7 @@ def main(argv=None):
             r["err_pct"] = 100 * (r["sigma_po"] / ref[n][0] - 1)
             r["ref_bar_pct"] = ref[n][1]
         rows.append(r)
-    summarise(rows, names)
+    summarise(rows, names, bases)
 
 
 def _cpu_model():
