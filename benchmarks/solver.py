@@ -178,6 +178,27 @@ def summarise(rows, names, bases=("default",)):
     print(markdown(rows, COLS))
     by = {(r["case"], r["method"]): r for r in rows}
     T = TARGETS
+    # compact: one line per case, warm time and error of each method
+    methods = list(bases[:1]) + ["paper"] + list(bases[1:])
+    crow = []
+    for n in names:
+        d = by.get((n, "default"), {})
+        row = dict(case=n, unknowns=d.get("n_unknowns"), cold=d.get("cold"),
+                   steps=d.get("n_steps"), newton=d.get("n_newton"), snaps=d.get("n_snaps"),
+                   rss=d.get("rss_peak"))
+        for m in methods:
+            r = by.get((n, m), {})
+            row[m + " t"], row[m + " e"] = r.get("warm"), r.get("err_pct")
+        crow.append(row)
+    cols = [("case", "case", ""), ("unknowns", "unknowns", ""), ("cold s", "cold", ".2f")]
+    for m in methods:
+        short = m.replace("var ", "")
+        cols += [(f"{short}: warm s", m + " t", ".3f"), ("err %", m + " e", "+.3f")]
+    cols += [("default steps", "steps", ""), ("Newton", "newton", ""), ("snaps", "snaps", ""),
+             ("peak RSS MB", "rss", ".0f")]
+    print("\n## per case: warm time and error of each method (paper = uniform M = 200, "
+          "small steps)\n")
+    print(markdown(crow, cols))
     print("\n## summary\n")
     rss_all = [r for r in rows if "rss_peak" in r]
     for base in bases:
