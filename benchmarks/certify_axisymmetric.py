@@ -417,13 +417,17 @@ def header():
     print(f"# {provenance()}")
 
 
-def certify(names, refs_path):
+def certify(names, refs_path, record=False):
+    """The default against the references: error, stored error bar, time; with record, the
+    default's sigma_po and error bar are written into the references file ("default")."""
     import adhesion_db as adb
-    refs = json.load(open(refs_path))["cases"]
+    from adhesion_db.physics.numerics import SOLVER_VERSION
+    data = json.load(open(refs_path))
+    refs = data["cases"]
     names = [n for n in names if n in refs]
     print(f"{'case':18s} {'reference':>10s} {'default':>10s} {'error %':>8s} {'time s':>7s}"
-          f" {'extrap.':>10s} {'vs extr %':>9s}")
-    worst = (0.0, "")
+          f" {'extrap.':>10s} {'vs extr %':>9s} {'bar %':>7s} {'bar/err':>7s}")
+    worst, worst_x, got = (0.0, ""), (0.0, ""), {}
     for n in names:
         ref = refs[n]
         c = ref["case"]
@@ -431,13 +435,23 @@ def certify(names, refs_path):
         ds = adb.simulate(c["a_a0"], c["b_a0"], c["rate"], **sim_kwargs(CASES[n]))
         t = time.perf_counter() - t0
         s = float(ds.sigma_mean.max())
+        bar = float(ds.error_estimate)
         err = 100 * (s / ref["sigma_po"] - 1)
         errx = 100 * (s / ref["extrapolated"] - 1)
-        worst = max(worst, (abs(err), n))
+        worst, worst_x = max(worst, (abs(err), n)), max(worst_x, (abs(errx), n))
+        got[n] = {"sigma_po": s, "error_estimate": bar, "time_s": t}
+        ratio = 100 * bar / max(abs(errx), 1e-12)
         print(f"{n:18s} {ref['sigma_po']:10.6f} {s:10.6f} {err:+8.3f} {t:7.2f}"
-              f" {ref['extrapolated']:10.6f} {errx:+9.3f}", flush=True)
+              f" {ref['extrapolated']:10.6f} {errx:+9.3f} {100 * bar:7.3f} {ratio:7.1f}",
+              flush=True)
     print(f"max |error| of the default against the refined reference: {worst[0]:.3f} % "
-          f"({worst[1]})")
+          f"({worst[1]}); against the extrapolated one: {worst_x[0]:.3f} % ({worst_x[1]})")
+    if record:
+        data["default"] = {"solver_version": SOLVER_VERSION, "date": time.strftime("%Y-%m-%d"),
+                           "numerics": DEF.to_dict(), "runs": got}
+        with open(refs_path, "w") as fh:
+            json.dump(data, fh, indent=1, sort_keys=False)
+        print(f"# the default's values written to {refs_path}")
     return worst
 
 
@@ -496,6 +510,8 @@ def main(argv=None):
     ap.add_argument("--out", default="axi_convergence.jsonl")
     ap.add_argument("--table-only", action="store_true")
     ap.add_argument("--write-refs", action="store_true")
+    ap.add_argument("--record", action="store_true",
+                    help="write the default's sigma_po and error bar into --refs")
     ap.add_argument("--bench", action="store_true", help="warm time of the standard case")
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--large", action="store_true", help="cost of large punches")
@@ -524,7 +540,7 @@ def main(argv=None):
         if a.write_refs:
             write_refs(names, res, a.refs)
         return
-    certify(names, a.refs)
+    certify(names, a.refs, a.record)
 
 
 if __name__ == "__main__":

@@ -71,8 +71,9 @@ from adhesion_db.physics.numerics import Numerics  # noqa: E402
 DEF = Numerics()
 #: time steps of the "dt/4" levels
 DT4 = dict(max_ddelta=DEF.max_ddelta / 4, max_dH=DEF.max_dH / 4,
-           max_dac_a0=DEF.max_dac_a0 / 4)
-DT16 = {**{k: v / 4 for k, v in DT4.items()}, "max_steps": 1_000_000}
+           max_dac_a0=DEF.max_dac_a0 / 4, step_tol=DEF.step_tol / 16)
+DT16 = {**{k: v / (16 if k == "step_tol" else 4) for k, v in DT4.items()},
+        "max_steps": 1_000_000}
 #: refine by 4 only while the finest mesh has at most this many unknowns (x >= 0
 #: nodes); beyond it (a/a0 = 129.69: 1300 unknowns) refine by 3 (975 unknowns)
 FINEST_UNKNOWNS = 700
@@ -130,7 +131,7 @@ def effective_sizes(a_a0):
 
 def finest_factor(a_a0):
     he, hc = effective_sizes(a_a0)
-    m = graded_mesh(a_a0, he / 4, hc / 4, DEF.fine_fraction)
+    m = graded_mesh(a_a0, he / 4, hc / 4, DEF.fine_fraction, DEF.fine_growth)
     return 4 if m.half.size <= FINEST_UNKNOWNS else 3
 
 
@@ -184,9 +185,11 @@ def run_one(task):
     try:
         ds = simulate(c["a_a0"], c["b_a0"], c["rate"], protocol=c["protocol"], k=c["k"],
                       Sigma0=0.05, **kw)
-        rec = dict(sigma_po=float(ds.sigma_mean.max()),
-                   **{k: ds.attrs[k] for k in ("status", "n_steps", "n_newton", "n_rejected",
-                                               "n_snaps", "n_nodes", "wall_time")})
+        rec = dict(sigma_po=float(ds.sigma_mean.max()), status=str(ds.status_message.values),
+                   error_estimate=float(ds.error_estimate),
+                   **{k: int(ds[k]) for k in ("n_steps", "n_newton")},
+                   wall_time=float(ds.wall_time),
+                   **{k: int(ds.attrs[k]) for k in ("n_rejected", "n_snaps", "n_nodes")})
         rec["n_unknowns"] = int((ds.attrs["n_nodes"] + 1) // 2)
     except Exception as exc:      # a failing run is a result too
         rec = dict(sigma_po=float("nan"), status=f"error: {type(exc).__name__}: {exc}",

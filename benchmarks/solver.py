@@ -1,14 +1,17 @@
 """Speed of simulate: the default numerics against the paper's method, at their error.
 
-    python benchmarks/solver.py [--ref convergence_results.jsonl] [--quick] [--cases ...]
+    python benchmarks/solver.py [--quick] [--cases ...] [--validation]
                                 [--equal-error NAME,...] [--repeat 3] [--out FILE]
 
-Methods, on the cases of benchmarks/convergence.py:
+Methods, on the cases of benchmarks/convergence.py (and, with --validation, of
+benchmarks/validation.py):
 
-* ``default``  : simulate(...) without numerics arguments (graded mesh, adaptive steps);
-* ``paper``    : the paper's discretisation, uniform full-triangle mesh M = 200 with small
-  steps (max_ddelta = 0.005, max_dH = 0.0125; our Newton factorises the dense Hessian
-  afresh at every iteration, as the paper does);
+* ``default``  : simulate(...) without numerics arguments (graded mesh, blended
+  quadrature, adaptive steps, the cost levers of solver version 4);
+* ``paper``    : the paper's discretisation, uniform full-triangle mesh M = 200 with fixed
+  small steps (max_ddelta = 0.005, max_dH = 0.0125, step_tol = 0: the cap never relaxes)
+  and plain Newton (the levers of solver.LEVERS off: the dense Hessian factorised afresh
+  at every iteration, as the paper does);
 * ``var SPEC`` (--variant): a candidate default, e.g. 'edge_a0=0.08,max_dH=0.0125';
 * ``paper M=…``: the same on finer uniform meshes (M = 400, 800, 1600, stopping at the
   first M as accurate as the default and every variant), on the cases of ``--equal-error``, to find the M
@@ -20,8 +23,8 @@ Methods, on the cases of benchmarks/convergence.py:
 Each (case, method) runs in its own subprocess (BLAS single-threaded), so that its peak
 resident memory (resource.getrusage ru_maxrss) is its own: first a cold run (which builds
 and caches the layer matrix), then warm runs (best of --repeat, fewer if a run is long).
-Errors are against the extrapolated converged sigma_po of benchmarks/convergence.py, read
-from its JSON-lines results (--ref); without them the error column is empty.
+Errors are against the references of benchmarks/certify.py (docs/convergence_reference.json
+extrapolated values, rechecked and validation references of docs/validation_reference.json).
 Subprocesses run one at a time, so the timings are not disturbed by each other (other
 users of the machine may still disturb them: the load average is printed).
 """
@@ -39,13 +42,13 @@ import time
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 
-PAPER_STEPS = dict(max_ddelta=0.005, max_dH=0.0125, max_steps=10_000_000)
+PAPER_STEPS = dict(max_ddelta=0.005, max_dH=0.0125, step_tol=0.0, max_steps=10_000_000)
 #: from this M on, one run only: the matrix is built (and timed) first, then the run is
 #: timed warm, and cold = build + warm
 PREBUILD_M = 800
 UNIFORM_M = (400, 800, 1600)
 EQUAL_ERROR = ["std", "r0.1", "b300", "b300-r0.1", "E0-b6.48"]
-TARGETS = dict(std_time=0.5, std_err=0.1, time=2.0, err=0.5, speedup=10.0, rss=300.0)
+TARGETS = dict(std_time=0.2, std_err=0.02, time=1.0, err=0.1, speedup=10.0, rss=300.0)
 
 
 def method_kwargs(method):
@@ -66,23 +69,25 @@ def child(spec):
     """Run one (case, method) cold then warm; print a JSON line."""
     import resource
 
+    import adhesion_db.physics.solver as solver
     from adhesion_db.physics.solver import simulate
-    from convergence import CASES
-    c = CASES[spec["case"]]
+    from certify import references
+    c = references(validation=True)[spec["case"]][0]
     kw = method_kwargs(spec["method"])
+    if spec["method"].startswith("paper"):
+        solver.LEVERS.update({k: False for k in solver.LEVERS})
     rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
     def once():
         t0 = time.perf_counter()
-        ds = simulate(c["a_a0"], c["b_a0"], c["rate"], protocol=c["protocol"], k=c["k"],
-                      Sigma0=0.05, **kw)
+        ds = simulate(**c, Sigma0=0.05, **kw)
         return time.perf_counter() - t0, ds
 
     if kw.get("M", 0) >= PREBUILD_M:
         from adhesion_db.physics.greens import layer_compliance, make_foundation, uniform_mesh
         t0 = time.perf_counter()
         layer_compliance(uniform_mesh(kw["M"], "full"), c["b_a0"] / c["a_a0"],
-                         make_foundation("frictionless"))
+                         make_foundation(c.get("foundation", "frictionless"), c.get("nu")))
         build = time.perf_counter() - t0
         wt, ds = once()
         cold, warm = build + wt, [wt]
@@ -103,9 +108,10 @@ def child(spec):
     a = ds.attrs
     out = dict(case=spec["case"], method=spec["method"], cold=cold, warm=min(warm),
                warm_median=sorted(warm)[len(warm) // 2], n_warm=len(warm),
-               sigma_po=float(ds.sigma_mean.max()), status=a["status"],
+               sigma_po=float(ds.sigma_mean.max()), status=str(ds.status_message.values),
+               error_estimate=float(ds.error_estimate),
                n_unknowns=int((a["n_nodes"] + 1) // 2), n_nodes=int(a["n_nodes"]),
-               n_steps=int(a["n_steps"]), n_newton=int(a["n_newton"]),
+               n_steps=int(ds.n_steps), n_newton=int(ds.n_newton),
                n_rejected=int(a["n_rejected"]), n_snaps=int(a["n_snaps"]),
                rss_import=rss0,
                rss_peak=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0)
@@ -125,18 +131,10 @@ def run_child(case, method, repeat):
 
 # ----------------------------------------------------------------------------- tables
 def references(path, names):
-    """case -> extrapolated converged sigma_po (benchmarks/convergence.py)."""
-    if not path or not os.path.exists(path):
-        return {}
-    import convergence as cv
-    res = cv.load(path)
-    out = {}
-    for n in names:
-        if (n, "default") in res:
-            r = cv.analyse(n, res)
-            if math.isfinite(r["extrapolated"]):
-                out[n] = (r["extrapolated"], r["err_bar_pct"])
-    return out
+    """case -> (reference sigma_po, its error bar in %) (benchmarks/certify.py)."""
+    from certify import references as refs
+    r = refs(validation=True)
+    return {n: (r[n][1], r[n][2]) for n in names if n in r}
 
 
 COLS = [("case", "case", ""), ("method", "method", ""), ("unknowns", "n_unknowns", ""),
@@ -251,6 +249,8 @@ def main(argv=None):
     ap.add_argument("--ref", default="convergence_results.jsonl",
                     help="JSON-lines results of benchmarks/convergence.py (reference values)")
     ap.add_argument("--quick", action="store_true", help="only the quick cases of convergence.py")
+    ap.add_argument("--validation", action="store_true",
+                    help="also the cases of benchmarks/validation.py")
     ap.add_argument("--cases", help="comma-separated case names (default: all)")
     ap.add_argument("--equal-error", default=",".join(EQUAL_ERROR),
                     help="cases also run with the paper's method at M = 400, 800, 1600 "
@@ -270,6 +270,9 @@ def main(argv=None):
         return
     import convergence as cv
     names = cv.QUICK if a.quick else (a.cases.split(",") if a.cases else list(cv.CASES))
+    if a.validation and not a.cases:
+        import validation
+        names += list(validation.VALIDATION)
     eqn = [n for n in a.equal_error.split(",") if n and n in names]
     bases = ["default"] + [f"var {v}" for v in a.variant]
     tasks = [(n, m) for n in names for m in a.methods.split(",") + bases[1:]]

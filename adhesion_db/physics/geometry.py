@@ -26,7 +26,8 @@ class PlaneStrip:
         from .greens import graded_mesh, uniform_mesh
         if numerics.mesh == "uniform":
             return uniform_mesh(numerics.M, "full")
-        return graded_mesh(a_a0, numerics.edge_a0, numerics.center_a0, numerics.fine_fraction)
+        return graded_mesh(a_a0, numerics.edge_a0, numerics.center_a0, numerics.fine_fraction,
+                           numerics.fine_growth)
 
     def compliance(self, mesh, B, foundation):
         from .greens import layer_compliance
@@ -45,7 +46,8 @@ class CircularPunch:
         from .greens_axisymmetric import ring_mesh, uniform_ring_mesh
         if numerics.mesh == "uniform":
             return uniform_ring_mesh(numerics.M)
-        return ring_mesh(a_a0, numerics.edge_a0, numerics.center_a0, numerics.fine_fraction)
+        return ring_mesh(a_a0, numerics.edge_a0, numerics.center_a0, numerics.fine_fraction,
+                         numerics.fine_growth)
 
     def compliance(self, mesh, B, foundation):
         from .greens_axisymmetric import ring_compliance

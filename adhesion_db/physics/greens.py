@@ -282,24 +282,36 @@ MAX_EDGE_A = 0.0025
 MAX_CENTER_A = 0.02
 
 
-def graded_mesh(a_a0: float, edge_a0: float, center_a0: float, fine_fraction: float) -> Mesh:
-    """Elements of edge_a0 a0 over the outer fine_fraction of the punch, growing linearly
-    to center_a0 a0 at the centre; half hats at the edges (lengths in units of a0).
+def graded_mesh(a_a0: float, edge_a0: float, center_a0: float, fine_fraction: float,
+                fine_growth: float = 0.0) -> Mesh:
+    """Elements of edge_a0 a0 at the edges over the outer fine_fraction of the punch
+    (growing linearly with the distance from the edge to (1 + fine_growth) edge_a0 at its
+    inner end), then growing linearly to center_a0 a0 at the centre; half hats at the
+    edges (lengths in units of a0).
 
     On small punches the sizes are also capped in units of a (MAX_EDGE_A, MAX_CENTER_A),
     so that the punch itself stays resolved."""
     he = min(edge_a0 / a_a0, MAX_EDGE_A)
-    hc = max(min(center_a0 / a_a0, MAX_CENTER_A), he)
-    n_fine = max(1, int(math.ceil(fine_fraction / he)))
-    he = fine_fraction / n_fine
-    x0 = 1.0 - fine_fraction
+    g = float(fine_growth)
+    F = fine_fraction
+    # fine zone: h(d) = he (1 + g d / F) for the distance d from the edge, i.e.
+    # d_k = (F / g) ((1 + g)^(k / n) - 1), n elements (uniform for g = 0)
+    if g > 0:
+        n_fine = max(1, int(math.ceil(F / (g * he) * math.log1p(g))))
+        d = (F / g) * np.expm1(np.arange(n_fine + 1) / n_fine * math.log1p(g))
+    else:
+        n_fine = max(1, int(math.ceil(F / he)))
+        d = F * np.arange(n_fine + 1) / n_fine
+    h_in = d[-1] - d[-2]                       # the size at the inner end of the fine zone
+    hc = max(min(center_a0 / a_a0, MAX_CENTER_A), h_in)
+    x0 = 1.0 - F
     inner = [x0]
-    while inner[-1] > 0.5 * he:
-        inner.append(inner[-1] - (he + (hc - he) * (x0 - inner[-1]) / max(x0, 1e-300)))
+    while inner[-1] > 0.5 * h_in:
+        inner.append(inner[-1] - (h_in + (hc - h_in) * (x0 - inner[-1]) / max(x0, 1e-300)))
     inner = np.array(inner)
     if inner.size > 1:   # stretch so that the last node lands on 0
         inner = x0 * (inner - inner[-1]) / (inner[0] - inner[-1])
-    pos = np.concatenate([1.0 - he * np.arange(n_fine), inner])
+    pos = np.concatenate([1.0 - d[:-1], inner])
     pos = np.unique(np.append(pos[pos > 1e-12], 0.0))
     x = np.concatenate([-pos[::-1][:-1], pos])
     left = np.concatenate([[x[0]], x[:-1]])
@@ -407,6 +419,12 @@ class LayerCompliance:
     def full_D(self) -> np.ndarray:
         """The collocation matrix of the whole (unfolded) mesh."""
         return influence_matrix(self.mesh, self.B, self.foundation)
+
+    @staticmethod
+    def density(x):
+        """The weight density of the mean traction on [0, 1] (x >= 0 folded):
+        sigma_mean = int_0^1 density(x) sigma(x) dx / 2."""
+        return np.full_like(np.asarray(x, dtype=float), 2.0)
 
     @property
     def n(self) -> int:

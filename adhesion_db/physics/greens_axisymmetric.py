@@ -114,12 +114,12 @@ class RingMesh:
         return self.area * (2.0 / np.pi)
 
 
-def ring_mesh(a_a0: float, edge_a0: float = 0.16, center_a0: float = 1.3,
-              fine_fraction: float = 0.15) -> RingMesh:
+def ring_mesh(a_a0: float, edge_a0: float = 0.12, center_a0: float = 2.6,
+              fine_fraction: float = 0.15, fine_growth: float = 0.5) -> RingMesh:
     """The radial half (r >= 0) of :func:`greens.graded_mesh`: elements of edge_a0 a0 over
-    the outer fine_fraction of the radius, widening linearly to center_a0 a0 at the axis
-    (with the same caps in units of a)."""
-    m = graded_mesh(a_a0, edge_a0, center_a0, fine_fraction)
+    the outer fine_fraction of the radius (growing by fine_growth across it), widening
+    linearly to center_a0 a0 at the axis (with the same caps in units of a)."""
+    m = graded_mesh(a_a0, edge_a0, center_a0, fine_fraction, fine_growth)
     return RingMesh(m.x[m.half].copy(), "graded")
 
 
@@ -443,6 +443,11 @@ class RingCompliance:
         self.D = K / self.w[:, None]
         self.stiffness = self.w[:, None] * np.linalg.solve(K, np.diag(self.w))
         self.stiffness = 0.5 * (self.stiffness + self.stiffness.T)
+
+    @staticmethod
+    def density(r):
+        """The weight density of the mean traction: sigma_mean = int_0^1 4 r sigma dr / 2."""
+        return 4.0 * np.asarray(r, dtype=float)
 
     @property
     def n(self) -> int:

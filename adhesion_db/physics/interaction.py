@@ -40,6 +40,13 @@ class LennardJones93:
         i3 = i * i * i
         return self.C * (9.0 * i3 * i3 * i3 * i - 3.0 * i3 * i)
 
+    def traction_and_slope(self, H):
+        """(traction, slope) with the powers of 1/H shared."""
+        i = 1.0 / H
+        i3 = i * i * i
+        i9 = i3 * i3 * i3
+        return self.C * (i3 - i9), (self.C * i) * (9.0 * i9 - 3.0 * i3)
+
     def potential(self, H):
         i2 = 1.0 / (H * H)
         i8 = i2 * i2 * i2 * i2

@@ -13,25 +13,48 @@ from dataclasses import dataclass
 from .validation import InputTypeError, check_bool, check_choice, check_int, check_real
 
 #: bumped whenever a change of the solver changes its numbers
-SOLVER_VERSION = "3"
+SOLVER_VERSION = "4"
+#: nodal weight of the interaction quadrature on the graded mesh (see Numerics)
+NODAL_WEIGHT = 2.15
 
 
 @dataclass(frozen=True)
 class Numerics:
     """Discretisation and time-stepping settings (lengths of the mesh in units of a0).
 
-    mesh="graded" (default): elements of ``edge_a0`` a0 over the outer ``fine_fraction``
-    of the punch, widening linearly to ``center_a0`` a0 at its centre, half elements at
+    mesh="graded" (default): elements of ``edge_a0`` a0 at the edges, growing linearly with
+    the distance from the edge to (1 + ``fine_growth``) edge_a0 over the outer
+    ``fine_fraction`` of the punch, then widening linearly to ``center_a0`` a0 at its
+    centre (the sizes capped at 0.0025 a and 0.02 a on small punches), half elements at
     the edges, symmetric (Galerkin) influence matrix.  mesh="uniform" with M elements:
     the paper's discretisation (full overlapping triangles, collocation, eq. vm2).
+
+    ``nodal_weight`` (graded mesh only): the interaction energy int phi(h) dx is the blend
+    nodal_weight x (nodal quadrature, sum w_i phi(H_i)) + (1 - nodal_weight) x (Gauss
+    quadrature of phi of the linearly interpolated gap).  Both rules are second order and
+    their errors in sigma_po have a nearly constant ratio (0.55 on the slow cases of
+    docs/convergence.md), so the blend NODAL_WEIGHT = 2.15 cancels the leading mesh error;
+    1 is the nodal rule of solver versions <= 3.  None: NODAL_WEIGHT on the graded mesh,
+    1 on the uniform one (the paper's collocation).
+
+    Step control: a step changes delta by at most ``max_ddelta`` h0, the gaps by at most
+    ``max_dH`` (absolute up to H = 1, relative beyond) and the crack ligament by at most
+    ``max_dac_a0`` a0.  ``step_tol`` > 0: the cap max_ddelta binds only where the
+    predictor of the step (extrapolation of the last states) misses the solution by more
+    than step_tol (max |H - H_pred| / max(1, H)); where it stays below step_tol / 4 the cap
+    grows up to 10 times (smooth stretches of slow unloading); 0: the cap always binds
+    (solver versions <= 3).
     """
 
     mesh: str = "graded"
     M: int | None = None
-    edge_a0: float = 0.16
-    center_a0: float = 1.3
+    edge_a0: float = 0.12
+    center_a0: float = 2.6
     fine_fraction: float = 0.15
+    fine_growth: float = 0.5
+    nodal_weight: float | None = None
     max_ddelta: float = 0.1
+    step_tol: float = 3e-3
     max_dH: float = 0.05
     max_dac_a0: float = 0.25
     tol: float = 1e-9
@@ -54,7 +77,14 @@ class Numerics:
         edge = float(self.edge_a0)
         check_real("center_a0", self.center_a0, edge, 100.0)
         check_real("fine_fraction", self.fine_fraction, 0.0, 1.0, lo_open=True)
+        check_real("fine_growth", self.fine_growth, 0.0, 10.0)
+        if self.nodal_weight is not None:
+            check_real("nodal_weight", self.nodal_weight, 0.0, 4.0)
+            if self.mesh == "uniform" and float(self.nodal_weight) != 1.0:
+                raise ValueError(f"nodal_weight={self.nodal_weight!r} does not apply with "
+                                 f"mesh='uniform' (the paper's collocation is nodal)")
         check_real("max_ddelta", self.max_ddelta, 1e-6, 1.0)
+        check_real("step_tol", self.step_tol, 0.0, 1.0)
         check_real("max_dH", self.max_dH, 1e-6, 1.0)
         check_real("max_dac_a0", self.max_dac_a0, 1e-4, 1e4)
         check_real("tol", self.tol, 1e-14, 1e-3)
@@ -65,6 +95,13 @@ class Numerics:
         if self.stop_below > 0 and not self.stop_when_detached:
             raise ValueError(f"stop_below={self.stop_below!r} does not apply with "
                              f"stop_when_detached=False (the run goes on to H_stop anyway)")
+
+    @property
+    def interaction_weight(self) -> float:
+        """The nodal weight of the interaction quadrature actually used."""
+        if self.nodal_weight is not None:
+            return float(self.nodal_weight)
+        return 1.0 if self.mesh == "uniform" else NODAL_WEIGHT
 
     @classmethod
     def keys(cls) -> tuple:
@@ -89,7 +126,10 @@ class Numerics:
         if mesh is None:
             mesh = "uniform" if M is not None else "graded"
         if mesh == "uniform":
-            graded_only = [k for k in ("edge_a0", "center_a0", "fine_fraction") if k in kw]
+            graded_only = [k for k in ("edge_a0", "center_a0", "fine_fraction", "fine_growth")
+                           if k in kw]
+            if "nodal_weight" in kw and kw["nodal_weight"] not in (None, 1, 1.0):
+                graded_only.append("nodal_weight")
             if graded_only:
                 raise ValueError(f"{', '.join(graded_only)}: setting(s) of the graded mesh, "
                                  f"they do not apply with mesh='uniform' (M elements)")

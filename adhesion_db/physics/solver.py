@@ -8,16 +8,23 @@ x >= 0 (x -> -x symmetry), eq. (h) and eq. (vt) read
 with D the layer compliance (greens.py).  Because W D = K is symmetric positive
 definite, these are the stationarity conditions of the step energy
 
-    Pi(H) = (H - H_f).(W K^-1 W)(H - H_f) / (2 S c_eff) + sum_i w_i phi(H_i),
+    Pi(H) = (H - H_f).(W K^-1 W)(H - H_f) / (2 S c_eff) + E_int(H),
 
-and a stable equilibrium is a local minimum of Pi.  Each step is solved by Newton
-on Pi (Cholesky of the Hessian, energy line search, no step that more than halves a
-gap); an indefinite Hessian or a jump larger than the step control allows rejects
-the step and shortens it.  At the shortest step (delta moves by less than
-``SNAP_DDELTA`` h0) the jump is a genuine snap: it is followed by a damped
-(Levenberg-Marquardt) descent of Pi to the next local minimum at frozen time, i.e. with
-the instantaneous compliance, which is what the material does in a snap.  A state
-with H <= 0 has Pi = +inf and is never accepted.
+with the interaction energy E_int a blend of the nodal rule sum_i w_i phi(H_i) and of
+the Gauss quadrature of phi of the interpolated gap (StepProblem; the blend cancels the
+leading mesh error, docs/convergence.md), and a stable equilibrium is a local minimum of
+Pi.  Each step is solved by Newton on Pi (Cholesky of the Hessian, reused while it
+contracts well: a chord iteration; energy line search, no step that more than halves a
+gap) from a quadratic extrapolation of the last states; an indefinite Hessian or a jump
+larger than the step control allows rejects the step and shortens it.  At the shortest
+step (delta moves by less than ``SNAP_DDELTA`` h0) the jump is a genuine snap: it is
+followed by a line search along the path direction and a damped (Levenberg-Marquardt)
+descent of Pi to the next local minimum at frozen time, i.e. with the instantaneous
+compliance, which is what the material does in a snap.  A state with H <= 0 has
+Pi = +inf and is never accepted.  A smooth maximum of sigma_mean is refined (the run
+steps back and lands on the vertex of the parabola through the samples around it), so
+that the largest sample, sigma_po, is the peak; ``error_estimate`` is the calibrated
+error bar of sigma_po stored with the run.
 """
 from __future__ import annotations
 
@@ -35,15 +42,31 @@ from .validation import check_real
 #: shortest step, as a change of delta (in h0): below it a jump is a snap.  Up to the
 #: peak of sigma_mean the folds are located this finely (the peak of a fold is a square
 #: root in delta); once sigma_mean has fallen below POST_PEAK of its maximum they only
-#: shape the tail of the curve (w_sep) and SNAP_DDELTA_POST suffices.
+#: shape the tail of the curve (w_sep) and SNAP_DDELTA_POST suffices (SNAP_DDELTA_ELASTIC
+#: for an elastic layer, whose tail is a staircase of snaps from node to node).
 SNAP_DDELTA = 1e-7
-SNAP_DDELTA_POST = 1e-4
-POST_PEAK = 0.9
+SNAP_DDELTA_POST = 1e-3
+SNAP_DDELTA_ELASTIC = 5e-2
+POST_PEAK = 0.99
 #: factor on max_dac_a0 once past the peak
 POST_PEAK_DAC = 4.0
 #: factor on max_dH once past the peak (the tail only enters w_sep)
 POST_PEAK_DH = 2.0
+#: the cap max_ddelta on a step may grow up to CAP_RELAX times where the predictor is
+#: accurate (step_tol, see Run.march)
+CAP_RELAX = 10.0
 _MAX_NEWTON = 15
+#: peak refinement: a smooth maximum of sigma_mean is sampled to this relative accuracy
+PEAK_RTOL = 1e-5
+MAX_PEAK_REFINE = 12
+#: the cost levers of solver version 4, switchable for benchmarks/levers.py (all on by
+#: default): chord = Newton with a reused Cholesky factor, quad_predictor = quadratic
+#: extrapolation of the last three states as the start of a step (the step_tol control
+#: measures this predictor's error, so switching it changes the steps: sigma_po moves by
+#: the time-step error), snap_kick = a line search along the path direction before the
+#: damped descent of a snap.  chord and snap_kick change sigma_po by the solver
+#: tolerance only.
+LEVERS = {"chord": True, "quad_predictor": True, "snap_kick": True}
 _potrf = sla.get_lapack_funcs("potrf", dtype=np.float64)
 _potrs_raw = sla.get_lapack_funcs("potrs", dtype=np.float64)
 
@@ -55,16 +78,137 @@ def _potrs(cf, b):
 
 
 _MAX_DAMPED = 5000
+#: chord iteration: reuse the factor while successive steps shrink by at least CHORD_RHO
+CHORD_RHO = 0.3
+_MAX_CHORD = 30
+
+
+class _Factor:
+    """A Cholesky factor ``cf`` of the Hessian inv Kst + T at some state (inv = 1/(S c))."""
+
+    def __init__(self, cf, inv):
+        self.cf, self.inv = cf, inv
+
+
+#: Gauss points per element of the Gauss part of the interaction quadrature
+GAUSS_POINTS = 3
 
 
 class StepProblem:
-    """Energy, gradient and Newton solve of one step (see the module docstring)."""
+    """Energy, gradient and Newton solve of one step (see the module docstring).
 
-    def __init__(self, comp, S, law, tol):
+    The interaction energy is  nw sum_i w_i phi(H_i) + (1 - nw) int phi(H_h(x)) dx  with
+    H_h the piecewise-linear interpolant of the nodal gaps and the integral by Gauss
+    quadrature (GAUSS_POINTS per element): nw = ``nodal_weight`` (Numerics).  Its gradient
+    are the nodal forces f_i (the traction coefficients of the hats are f_i / w_i, so that
+    sigma_mean = sum f_i / 2), its Hessian is tridiagonal.
+    """
+
+    def __init__(self, comp, S, law, tol, nodal_weight=1.0):
         self.Kst, self.D, self.w = comp.stiffness, comp.D, comp.w
         self.S, self.law, self.tol = S, law, tol
         self.n = comp.n
         self._diag = np.diag_indices(self.n)
+        self.nw = float(nodal_weight)
+        self._zero_off = np.zeros(max(self.n - 1, 0))
+        self._fac = None                          # reused Cholesky factor (chord iteration)
+        self.n_fact = 0
+        self.gauss = self.nw != 1.0
+        self._ts = getattr(law, "traction_and_slope", None)
+        if self.gauss:
+            g, wg = np.polynomial.legendre.leggauss(GAUSS_POINTS)
+            xi = 0.5 * (g + 1.0)
+            wq = 0.5 * wg * (1.0 - self.nw)          # the Gauss part's share
+            h = np.diff(comp.x)
+            self._L = h                              # lengths of the elements
+            # the weight of each Gauss point: its share times the density of the mean
+            # traction there (2 for the folded strip, 4 r for the circular punch)
+            xq = comp.x[:-1, None] + h[:, None] * xi[None, :]
+            W = wq[None, :] * comp.density(xq)
+            self._xi = xi
+            self._c = W
+            self._c0, self._c1 = W * (1.0 - xi), W * xi
+            self._c00, self._c01, self._c11 = W * (1 - xi) ** 2, W * xi * (1 - xi), W * xi ** 2
+            self._wn = self.nw * self.w
+            i = np.arange(self.n - 1)
+            self._off = (i, i + 1)
+            self._offT = (i + 1, i)
+
+    def _points(self, H):
+        """The gaps at the nodes, then at the Gauss points of each element (row by row)."""
+        n = self.n
+        out = np.empty(n + (n - 1) * self._xi.size)
+        out[:n] = H
+        np.multiply((H[1:] - H[:-1])[:, None], self._xi[None, :],
+                    out=out[n:].reshape(n - 1, -1))
+        out[n:].reshape(n - 1, -1)[:] += H[:-1, None]
+        return out
+
+    def _law(self, X, slope):
+        if not slope:
+            return self.law.traction(X), None
+        if self._ts is not None:
+            return self._ts(X)
+        return self.law.traction(X), self.law.slope(X)
+
+    def force(self, H, hessian=False):
+        """Nodal forces f_i = d(interaction energy)/dH_i (x >= 0 folded); with hessian=True
+        also the Hessian (diagonal, off-diagonal)."""
+        if not self.gauss:
+            s, d = self._law(H, hessian)
+            f = self.w * s
+            return (f, self.w * d, self._zero_off) if hessian else f
+        n = self.n
+        s, d = self._law(self._points(H), hessian)
+        sg = s[n:].reshape(n - 1, -1)
+        L = self._L
+        f = self._wn * s[:n]
+        f[:-1] += L * np.einsum('ij,ij->i', sg, self._c0)
+        f[1:] += L * np.einsum('ij,ij->i', sg, self._c1)
+        if not hessian:
+            return f
+        dgp = d[n:].reshape(n - 1, -1)
+        dg = self._wn * d[:n]
+        dg[:-1] += L * np.einsum('ij,ij->i', dgp, self._c00)
+        dg[1:] += L * np.einsum('ij,ij->i', dgp, self._c11)
+        return f, dg, L * np.einsum('ij,ij->i', dgp, self._c01)
+
+    def traction(self, H):
+        """Traction coefficients of the hats, f / w (sigma_mean = w . sigma / 2)."""
+        if not self.gauss:
+            return self.law.traction(H)
+        return self.force(H) / self.w
+
+    def adhesive_hessian(self, H):
+        """The Hessian of the interaction energy: diagonal and first off-diagonal."""
+        _, dg, od = self.force(H, hessian=True)
+        return dg, od
+
+    def hessian(self, inv, dg, od):
+        hess = inv * self.Kst
+        hess[self._diag] += dg
+        if self.gauss:
+            hess[self._off] += od
+            hess[self._offT] += od
+        return hess
+
+    def add_hessian(self, hess, H):
+        """Add the Hessian of the interaction energy to ``hess``."""
+        dg, od = self.adhesive_hessian(H)
+        hess[self._diag] += dg
+        if self.gauss:
+            hess[self._off] += od
+            hess[self._offT] += od
+
+    def _factorise(self, inv, H):
+        """Cholesky factor of the Hessian at H (a _Factor), or None if it is indefinite."""
+        dg, od = self.adhesive_hessian(H)
+        hess = self.hessian(inv, dg, od)
+        cf, info = _potrf(hess)
+        if info != 0:
+            return None
+        self.n_fact += 1
+        return _Factor(cf, inv)
 
     def energy_change(self, H, dH, Ke, inv):
         """Pi(H + dH) - Pi(H), accurate to the size of the change itself (so that descent
@@ -73,9 +217,14 @@ class StepProblem:
         if np.any(Hn <= 0):
             return math.inf
         quad = inv * (dH @ Ke + 0.5 * (dH @ (self.Kst @ dH)))
-        return quad + self.w @ self.law.potential_change(H, dH)
+        if not self.gauss:
+            return quad + self.w @ self.law.potential_change(H, dH)
+        n = self.n
+        pc = self.law.potential_change(self._points(H), self._points(dH))
+        return (quad + self._wn @ pc[:n]
+                + float(self._L @ np.einsum('ij,ij->i', pc[n:].reshape(n - 1, -1), self._c)))
 
-    def solve(self, H, Hf, c, damped=False):
+    def solve(self, H, Hf, c, damped=False, direction=None):
         """Newton (damped=False) or Levenberg-Marquardt descent (damped=True) from H.
 
         Returns (H, ok, iterations); ok means converged to a local minimum (positive
@@ -83,32 +232,157 @@ class StepProblem:
         The damping lam W is a pseudo-time step 1/lam of the gradient flow of Pi: it
         shrinks geometrically after each accepted descent step.
         """
-        law, w, Kst = self.law, self.w, self.Kst
+        if damped:
+            return self._descend(H, Hf, c, direction)
+        if LEVERS["chord"]:
+            return self._chord(H, Hf, c)
+        return self._newton(H, Hf, c)
+
+    def _newton(self, H, Hf, c):
+        Kst = self.Kst
         inv = 1.0 / (self.S * c)
         H = H.copy()
         if np.any(H <= 0):
             return H, False, 0
-        lam = 0.0
-        max_it = _MAX_DAMPED if damped else _MAX_NEWTON
-        for it in range(1, max_it + 1):
+        for it in range(1, _MAX_NEWTON + 1):
             Ke = Kst @ (H - Hf)
-            grad = inv * Ke + w * law.traction(H)
+            grad = inv * Ke + self.force(H)
             hess = inv * Kst
-            hess[self._diag] += w * (law.slope(H) + lam)
+            self.add_hessian(hess, H)
             cf, info = _potrf(hess)
             if info != 0:
-                if not damped:
-                    return H, False, it
-                lam = max(4.0 * lam, 1.0)
-                continue
+                return H, False, it
+            self.n_fact += 1
             dH = -_potrs(cf, grad)
             big = float(np.max(np.abs(dH)))
             if not np.isfinite(big):
                 return H, False, it
             # converged: this step is below tol, or small enough that the error left after
             # it (quadratic convergence, ~ big^2 with an O(10-100) constant) is
+            if big < self.tol or (big < 1e-6 and big < 1e3 * self.tol ** 0.5
+                                  and not np.any(dH < -0.5 * H)):
+                return H + dH, True, it
+            s = self._line_search(H, dH, grad, Ke, inv, big)
+            if s is None:
+                return H, False, it
+            H = H + s * dH
+        return H, False, _MAX_NEWTON
+
+    def _line_search(self, H, dH, grad, Ke, inv, big):
+        """Step length along dH: at most halving a gap, energy descent (Armijo) unless the
+        step is tiny (quadratic regime); None if no descent is found."""
+        s = 1.0
+        shrink = dH < -0.5 * H
+        if shrink.any():
+            s = float(np.min(-0.5 * H[shrink] / dH[shrink]))
+        if big * s < 1e-6:
+            return s
+        slope = float(grad @ dH)
+        while s > 1e-12:
+            if self.energy_change(H, s * dH, Ke, inv) <= 1e-4 * s * slope:
+                return s
+            s *= 0.5
+        return None
+
+    def _chord(self, H, Hf, c):
+        """Newton with the Cholesky factor of an earlier Hessian J0 reused while it contracts
+        well (a chord iteration; refactored when the step ratio exceeds CHORD_RHO, or when
+        the compliance c of the step differs by 30 % from the factor's: a change of c alone
+        is the scale factor g of the step).  The factor is of a positive definite Hessian,
+        so every step is a descent direction of Pi and the iteration can converge only to
+        a local minimum; a fresh factorisation that fails (indefinite Hessian) rejects the
+        step as in Newton's method."""
+        Kst = self.Kst
+        inv = 1.0 / (self.S * c)
+        H = H.copy()
+        if np.any(H <= 0):
+            return H, False, 0
+        fresh = False
+        fac = self._fac
+        if fac is not None and abs(fac.inv / inv - 1) >= 0.3:
+            fac = None
+        last, rho = None, 0.0
+        for it in range(1, _MAX_CHORD + 1):
+            Ke = Kst @ (H - Hf)
+            grad = inv * Ke + self.force(H)
+            if fac is None:
+                fac = self._factorise(inv, H)
+                self._fac = fac
+                if fac is None:
+                    return H, False, it
+                fresh, last = True, None
+            g = inv / fac.inv
+            y = _potrs(fac.cf, grad)
+            dH = -y / g
+            big = float(np.max(np.abs(dH)))
+            if not np.isfinite(big):
+                return H, False, it
+            if last is not None:
+                rho = big / last
+                if rho > CHORD_RHO and not fresh:
+                    fac = None                   # contracting too slowly: refactor here
+                    continue
+            if fresh:
+                if big < self.tol or (big < 1e-6 and big < 1e3 * self.tol ** 0.5
+                                      and not np.any(dH < -0.5 * H)):
+                    return H + dH, True, it
+            elif last is not None and big * rho / (1.0 - rho) < self.tol:
+                return H + dH, True, it
+            if last is not None and rho < CHORD_RHO and big < 1e-3 and not np.any(dH < -0.5 * H):
+                s = 1.0                          # contracting: no line search
+            else:
+                s = self._line_search(H, dH, grad, Ke, inv, big)
+                if s is None:
+                    if fresh:
+                        return H, False, it
+                    fac = None
+                    continue
+            H = H + s * dH
+            last = big * s
+            fresh = False
+        return H, False, _MAX_CHORD
+
+    def _descend(self, H, Hf, c, direction=None):
+        w, Kst = self.w, self.Kst
+        inv = 1.0 / (self.S * c)
+        H = H.copy()
+        if np.any(H <= 0):
+            return H, False, 0
+        lam = 0.0
+        if direction is not None and LEVERS["snap_kick"]:
+            # out of the ghost of the fold along the direction the path was moving in
+            Ke = Kst @ (H - Hf)
+            d = direction / max(float(np.max(np.abs(direction))), 1e-300)
+            best, sbest, sc = 0.0, 0.0, 1e-3
+            while sc < 1e3:
+                if np.any(H + sc * d <= 0):
+                    break
+                e = self.energy_change(H, sc * d, Ke, inv)
+                if e >= best:
+                    break
+                best, sbest = e, sc
+                sc *= 2.0
+            if sbest > 0:
+                H = H + sbest * d
+        for it in range(1, _MAX_DAMPED + 1):
+            Ke = Kst @ (H - Hf)
+            grad = inv * Ke + self.force(H)
+            hess = inv * Kst
+            self.add_hessian(hess, H)
+            if lam:
+                hess[self._diag] += w * lam
+            cf, info = _potrf(hess)
+            if info != 0:
+                lam = max(4.0 * lam, 1.0)
+                continue
+            self.n_fact += 1
+            dH = -_potrs(cf, grad)
+            big = float(np.max(np.abs(dH)))
+            if not np.isfinite(big):
+                return H, False, it
             if lam == 0.0 and (big < self.tol or (big < 1e-6 and big < 1e3 * self.tol ** 0.5
                                                   and not np.any(dH < -0.5 * H))):
+                self._fac = None
                 return H + dH, True, it
             s = 1.0
             shrink = dH < -0.5 * H
@@ -123,14 +397,11 @@ class StepProblem:
                     break
                 s *= 0.5
             if s <= 1e-12:
-                if not damped:
-                    return H, False, it
                 lam = max(4.0 * lam, 1.0)
                 continue
             H = H + s * dH
-            if damped:
-                lam = lam / 4.0 if lam > 1e-6 else 0.0
-        return H, False, max_it
+            lam = lam / (4.0 if s == 1.0 else 2.0) if lam > 1e-6 else 0.0
+        return H, False, _MAX_DAMPED
 
 
 def crack_ligament(x, H, H_peak):
@@ -158,13 +429,20 @@ class Run:
         self.mesh = spec.geometry.mesh(a_a0, spec.numerics)
         self.comp = spec.geometry.compliance(self.mesh, b_a0 / a_a0, spec.foundation)
         self.S = float(stiffness_group(a_a0))
-        self.problem = StepProblem(self.comp, self.S, self.law, spec.numerics.tol)
+        self.problem = StepProblem(self.comp, self.S, self.law, spec.numerics.tol,
+                                   spec.numerics.interaction_weight)
         self.x = self.comp.x
         self.fields = list(spec.fields)
         self.n_newton = 0
         self.n_rejected = 0
         self.n_snaps = 0
-        self.records = {k: [] for k in ("t", "delta", "sigma_mean", "a_c", "stage")}
+        self.n_peak_refine = 0
+        self.pred_errors = []     # (t, predictor error) of the recorded steps
+        elastic = float(np.sum(self.material.g)) == 0.0
+        self._snap_post = SNAP_DDELTA_ELASTIC if elastic else SNAP_DDELTA_POST
+        self._hpp = None
+        # the time series; "snap": whether the step into the sample was a snap
+        self.records = {k: [] for k in ("t", "delta", "sigma_mean", "a_c", "stage", "snap")}
         self.snapshots = {}
         self.best = (-math.inf, None)
         self.status = "running"
@@ -177,7 +455,7 @@ class Run:
     def _free_gap(self, delta, hist):
         return 1.0 - delta - self.S * (self.comp.D @ hist)
 
-    def _record(self, t, delta, H, sig, stage, label=None):
+    def _record(self, t, delta, H, sig, stage, label=None, snap=False):
         r = self.records
         sm = 0.5 * float(self.comp.w @ sig)
         r["t"].append(t)
@@ -185,6 +463,7 @@ class Run:
         r["sigma_mean"].append(sm)
         r["a_c"].append(crack_ligament(self.x, H, self.law.H_peak))
         r["stage"].append(stage)
+        r["snap"].append(bool(snap))
         if sm > self.best[0]:
             self.best = (sm, (t, H.copy()))
         if label is not None and label in self.fields:
@@ -197,7 +476,16 @@ class Run:
     def _step(self, H, Hprev, ratio, delta_new, hist, c, allow_snap):
         """Solve one step; returns (H_new, ok, snapped)."""
         pred = H + (H - Hprev) * ratio if Hprev is not None else H.copy()
+        if LEVERS["quad_predictor"] and Hprev is not None and self._hpp is not None:
+            Hpp, rpp = self._hpp           # state before Hprev, (its step) / (Hprev's step)
+            # Lagrange through s = -1 - rpp, -1, 0 (units of the last step), at s = ratio
+            x0, x1, x = -1.0 - rpp, -1.0, ratio
+            l0 = (x - x1) * x / ((x0 - x1) * x0)
+            l1 = (x - x0) * x / ((x1 - x0) * x1)
+            l2 = (x - x0) * (x - x1) / (x0 * x1)
+            pred = l0 * Hpp + l1 * Hprev + l2 * H
         pred = np.maximum(pred, 0.5 * H)
+        self._pred = pred if Hprev is not None else None
         Hf = self._free_gap(delta_new, hist)
         Hn, ok, it = self.problem.solve(pred, Hf, c)
         self.n_newton += it
@@ -206,7 +494,8 @@ class Run:
         if not allow_snap:
             return Hn, False, False
         if not ok:
-            Hn, ok, it = self.problem.solve(H, Hf, c, damped=True)
+            Hn, ok, it = self.problem.solve(H, Hf, c, damped=True,
+                                            direction=None if Hprev is None else H - Hprev)
             self.n_newton += it
         return Hn, ok, ok
 
@@ -225,6 +514,34 @@ class Run:
         allowed = num.max_dac_a0 * (POST_PEAK_DAC if post else 1.0)
         return max(dH, dac * self.a_a0 / allowed)
 
+    def _peak_refinement(self, saved):
+        """A smooth maximum of sigma_mean at the last sample but one: None, or (j, t_v), the
+        state (index into ``saved``) to go back to and the time to land on next.
+
+        Samples i-1, i, i+1 (the last three) with s_i the largest so far, s_i > s_i+1, no
+        snap into i or i+1: the vertex (t_v, s_v) of the parabola through them predicts the
+        maximum between t_i-1 and t_i+1.  If it is more than PEAK_RTOL above s_i, the run
+        goes back to the sample before t_v and takes a step landing on t_v (successive
+        parabolic interpolation; at most MAX_PEAK_REFINE times per run).  So the sampled
+        maximum is the peak to within ~PEAK_RTOL, at the cost of a few steps."""
+        if saved[-1][9] or self.n_peak_refine >= MAX_PEAK_REFINE:
+            return None
+        r = self.records
+        s, tt = r["sigma_mean"], r["t"]
+        if len(s) < 3 or r["stage"][-3] != UNLOADING:
+            return None
+        y0, y1, y2 = s[-3], s[-2], s[-1]
+        if not (y1 >= self.best[0] and y1 > y2 and y1 > y0 and y1 > 0):
+            return None
+        x0, x1, x2 = tt[-3], tt[-2], tt[-1]
+        tv, sv = parabola_vertex(x0, x1, x2, y0, y1, y2)
+        if not (x0 < tv < x2) or sv - y1 <= PEAK_RTOL * y1:
+            return None
+        if min(abs(tv - x1), abs(tv - x0), abs(x2 - tv)) < 1e-9 * (x2 - x0):
+            return None
+        self.n_peak_refine += 1
+        return (0 if tv < x1 else 1), tv
+
     def _past_peak(self):
         sm = self.records["sigma_mean"]
         return bool(sm) and self.best[0] > 0 and sm[-1] < POST_PEAK * self.best[0]
@@ -239,17 +556,25 @@ class Run:
         dt = min(dmax0 * 0.25, t1 - t0) if math.isfinite(dmax0) else min(1e-3, t1 - t0)
         dt_min = SNAP_DDELTA / rate_of_stage if rate_of_stage > 0 else 1e-9
         Hprev, dtprev = None, None
+        self._hpp = None
+        cap_mult = 1.0
         dt_good = dt          # the last step size before a run of rejections
         delta = delta_of_t(t)
         steps = 0
+        refine = record and stage == UNLOADING
+        saved = []            # the states before the last two accepted steps (peak refinement)
+        snap_in = False       # whether the step into the current state was a snap
+        t_land, dt_resume = None, None
         while t < t1:
             if steps >= num.max_steps:
                 self.status = f"not detached: step limit ({num.max_steps}) at delta = {delta:.6g}"
                 return H, sig, u, t, False
             dt = min(dt, t1 - t)
+            if t_land is not None:
+                dt = min(dt, t_land - t)
             # cap the change of delta; relax it once the punch has left (min H > 3)
             hmin = float(H.min())
-            cap = dmax0 * (1.0 if hmin < 3.0 else hmin)
+            cap = dmax0 * (1.0 if hmin < 3.0 else hmin) * cap_mult
             dt = min(dt, cap)
             tn = t + dt if (math.isinf(t1) or t1 - t - dt > 1e-12 * max(1.0, abs(t1))) else t1
             dnew = delta_of_t(tn)
@@ -258,7 +583,7 @@ class Run:
             hist = self._history(u, sig, e, b)
             ratio = (tn - t) / dtprev if Hprev is not None else 0.0
             if record and rate_of_stage > 0 and self._past_peak():
-                dt_min = SNAP_DDELTA_POST / rate_of_stage
+                dt_min = self._snap_post / rate_of_stage
             at_min = dt <= dt_min * 1.0000001
             Hn, ok, snapped = self._step(H, Hprev, ratio, dnew, hist, c, at_min)
             if not ok:
@@ -271,17 +596,60 @@ class Run:
                 dt = max(dt * 0.25, dt_min)
                 continue
             self.n_snaps += bool(snapped)
-            sig_n = self.law.traction(Hn)
+            if refine:
+                saved = saved[-1:] + [(t, delta, H, sig, u, Hprev, dtprev, len(self.records["t"]),
+                                       self.best, snap_in, dt_good)]
+            snap_in = snapped
+            sig_n = self.problem.traction(Hn)
             u = e[:, None] * u + b[:, None] * sig[None, :] + f_new[:, None] * sig_n[None, :]
             jump = self._jump(H, Hn)
+            if snapped or Hprev is None:
+                self._hpp = None
+            else:
+                self._hpp = (Hprev, dtprev / (tn - t))
             Hprev, dtprev = (None, None) if snapped else (H, tn - t)
             H, sig, t, delta = Hn, sig_n, tn, dnew
             steps += 1
             if record:
-                self._record(t, delta, H, sig, stage)
+                self._record(t, delta, H, sig, stage, snap=snapped)
+            if t_land is not None and t >= t_land * (1 - 1e-15) - 1e-300:
+                t_land, dt = None, dt_resume
+                dt_good = dt
+                continue
+            if refine and len(saved) == 2 and not snapped:
+                back = self._peak_refinement(saved)
+                if back is not None:
+                    j, t_land = back
+                    dt_resume = dt_good
+                    (t, delta, H, sig, u, Hprev, dtprev, nrec, self.best, snap_in,
+                     dt_good) = saved[j]
+                    for v in self.records.values():
+                        del v[nrec:]
+                    for f in [f for f in self.snapshots
+                              if isinstance(f, float) and self.snapshots[f][0] > t]:
+                        del self.snapshots[f]
+                    saved = saved[:j]
+                    self._hpp = None
+                    dt = t_land - t
+                    continue
             if stop is not None and stop(H):
                 return H, sig, u, t, True
             grow = 2.0 if jump < 0.25 else min(2.0, max(0.5, 0.9 / max(jump, 1e-12) ** 0.5))
+            # the cap on the change of delta binds only where the predictor is poor: it
+            # grows (up to CAP_RELAX times) while the predictor's error stays below a
+            # quarter of step_tol, shrinks back when it exceeds step_tol
+            err = None
+            if self._pred is not None and not snapped:
+                err = float(np.max(np.abs(H - self._pred) / np.maximum(1.0, Hprev)))
+                if record:
+                    self.pred_errors.append((t, err))
+            if num.step_tol > 0 and err is not None:
+                if err < 0.25 * num.step_tol:
+                    cap_mult = min(2.0 * cap_mult, CAP_RELAX)
+                elif err > num.step_tol:
+                    cap_mult = max(0.5 * cap_mult, 1.0)
+            else:
+                cap_mult = 1.0
             # after a snap, go on with the step size that reached the fold
             dt = max(dt_good if snapped else dt * grow, dt_min)
             dt_good = dt
@@ -354,27 +722,118 @@ def _full_field(mesh, half_vals):
     return out
 
 
-def _error_estimate(t, s):
-    """Relative error of max(sigma_mean) from its sampling: the vertex of the parabola
-    through the three samples around the peak when the peak is smooth, else (a snap
-    right after the peak) the relative change over the last step before it."""
+def parabola_vertex(x0, x1, x2, y0, y1, y2):
+    """(x, y) of the vertex of the parabola through three points (x0 < x1 < x2); (nan, nan)
+    if it is not concave."""
+    d0, d2 = x0 - x1, x2 - x1
+    if not (d0 < 0 < d2):
+        return math.nan, math.nan
+    q0, q2 = (y0 - y1) / d0, (y2 - y1) / d2          # y = y1 + B d + A d^2, d = x - x1
+    A = (q0 - q2) / (d0 - d2)
+    if not A < 0:
+        return math.nan, math.nan
+    B = q0 - A * d0
+    return x1 - B / (2 * A), y1 - B * B / (4 * A)
+
+
+def _sampling_error(t, s, snap=None):
+    """Relative error of max(sigma_mean) from its sampling.  A smooth peak: the gain of the
+    vertex of the parabola through the three samples around the maximum over it.  A fold
+    (the step after the maximum was a snap, ``snap[i + 1]``; without ``snap``: a drop after
+    the maximum more than three times the rise before it): the relative change over the
+    last step into the maximum, which bounds how far the fold lies beyond it."""
     i = int(np.argmax(s))
     if i == 0 or i == s.size - 1:
         return float("nan")
     y0, y1, y2 = s[i - 1], s[i], s[i + 1]
-    drop = (y1 - y2) > 3 * abs(y1 - y0) + 1e-12
-    if drop:
+    fold = bool(snap[i + 1]) if snap is not None else (y1 - y2) > 3 * abs(y1 - y0) + 1e-12
+    if fold:
         return float(abs(y1 - y0) / abs(y1))
-    x0, x1, x2 = t[i - 1], t[i], t[i + 1]
-    den = (x0 - x1) * (x0 - x2) * (x1 - x2)
-    A = (x2 * (y1 - y0) + x1 * (y0 - y2) + x0 * (y2 - y1)) / den
-    Bc = (x2 * x2 * (y0 - y1) + x1 * x1 * (y2 - y0) + x0 * x0 * (y1 - y2)) / den
-    if A >= 0:
-        return 0.0
-    xv = -Bc / (2 * A)
-    Cc = y0 - A * x0 * x0 - Bc * x0
-    yv = A * xv * xv + Bc * xv + Cc
-    return float(abs(yv - y1) / abs(y1))
+    _, yv = parabola_vertex(t[i - 1], t[i], t[i + 1], y0, y1, y2)
+    return float(abs(yv - y1) / abs(y1)) if math.isfinite(yv) else float(abs(y1 - y0) / abs(y1))
+
+
+def tip_resolution(x, H, H_peak, H_zone=1.7):
+    """Elements per process zone at the crack tip: the distance from the tip (the outermost
+    x where H <= H_peak) to where the gap reaches H_zone (sigma ~ sigma0/2 for the LJ law)
+    over the element at the tip; nan without a developed crack (no closed node, the edge
+    node still closed, or no gap up to H_zone between the tip and the edge: uniform or
+    incipient detachment)."""
+    closed = np.nonzero(H <= H_peak)[0]
+    if closed.size == 0 or closed[-1] >= H.size - 1:
+        return math.nan
+    i = closed[-1]
+    j = np.nonzero(H[i + 1:] >= H_zone)[0]
+    if j.size == 0:
+        return math.nan
+    xt = x[i] + (H_peak - H[i]) / (H[i + 1] - H[i]) * (x[i + 1] - x[i])
+    j = i + 1 + j[0]
+    xz = x[j - 1] + (H_zone - H[j - 1]) / (H[j] - H[j - 1]) * (x[j] - x[j - 1])
+    return float((xz - xt) / (x[i + 1] - x[i]))
+
+
+#: the error model of sigma_po (relative, see error_estimate); fitted on the 31 cases of
+#: docs/certification.md (benchmarks/certify.py), checked on the 8 of
+#: benchmarks/validation.py.  Mesh, blended quadrature (NODAL_WEIGHT): a smooth part
+#: ERR_SMOOTH (1 - k)/0.9 min(1, (N_SMOOTH/N)^2) and a lattice-trapping part ERR_TRAP k
+#: (N_TRAP/N)^8, N = tip_resolution at pull-off; nodal quadrature (solver version 3):
+#: ERR_NODAL (1 - k)/0.9 N^-1.9 (order 1.9, docs/convergence.md) and the same trapping
+#: part; uniform or incipient detachment (no developed crack): ERR_UNIFORM.  Time step:
+#: ERR_TIME (1 - k)/0.9 (max_dH/0.05)^2 (1 - exp(-t_u/(T_RELAX tau))) with a developed
+#: crack, t_u the time from the start of unloading to pull-off, tau the mean retardation
+#: time (the history has little time to go wrong in a fast pull-off);
+#: ERR_TIME_UNIFORM (1 - k)/0.9 (max_dH/0.05)^2 without.  Never below ERR_FLOOR.
+ERR_SMOOTH, N_SMOOTH = 2.5e-4, 5.6
+ERR_TRAP, N_TRAP = 1.3e-4, 1.91
+ERR_NODAL = 3.7e-2
+ERR_UNIFORM = 5e-6
+ERR_TIME, T_RELAX = 1.6e-4, 0.15
+ERR_TIME_UNIFORM = 1.5e-5
+ERR_FLOOR = 1e-5
+
+
+def error_estimate(run):
+    """Estimated relative error of sigma_po (the largest sample of sigma_mean during
+    unloading) against the converged solution: mesh + time step + sampling of the peak.
+
+    The mesh and time-step parts are the calibrated model above (ERR_*), evaluated with
+    the resolution N of the process zone at pull-off (:func:`tip_resolution`), k of the
+    material and max_dH; the sampling part is :func:`_sampling_error`.  NaN for numerics
+    the model is not calibrated for: the uniform mesh (the paper's scheme) and nodal
+    weights other than NODAL_WEIGHT and 1."""
+    from .numerics import NODAL_WEIGHT
+    r = run.records
+    stage = np.asarray(r["stage"])
+    s = np.asarray(r["sigma_mean"])[stage == UNLOADING]
+    t = np.asarray(r["t"])[stage == UNLOADING]
+    snap = np.asarray(r["snap"])[stage == UNLOADING]
+    if s.size < 3 or run.best[1] is None:
+        return math.nan
+    num = run.numerics
+    nw = num.interaction_weight
+    if num.mesh != "graded" or nw not in (1.0, NODAL_WEIGHT):
+        return math.nan
+    samp = _sampling_error(t, s, snap)
+    if not math.isfinite(samp):
+        samp = 0.0
+    k = float(run.material.k)
+    visc = (1.0 - k) / 0.9
+    N = tip_resolution(run.x, run.best[1][1], run.law.H_peak)
+    dt_scale = (num.max_dH / 0.05) ** 2
+    if math.isfinite(N):
+        if nw == 1.0:
+            mesh = ERR_NODAL * visc * N ** -1.9 + ERR_TRAP * k * (N_TRAP / N) ** 8
+        else:
+            mesh = ERR_SMOOTH * visc * min(1.0, (N_SMOOTH / N) ** 2) \
+                + ERR_TRAP * k * (N_TRAP / N) ** 8
+        mat = run.material
+        tau = float(np.sum(np.asarray(mat.weights) * mat.tau))
+        t_u = run.best[1][0] - float(t[0])
+        time = ERR_TIME * visc * dt_scale * -math.expm1(-t_u / (T_RELAX * tau))
+    else:
+        mesh = ERR_UNIFORM
+        time = ERR_TIME_UNIFORM * visc * dt_scale
+    return float(max(mesh + time + samp, ERR_FLOOR))
 
 
 def simulate(a_a0, b_a0, rate, protocol="T2", k=None, Sigma0=0.05, foundation="frictionless",
@@ -455,8 +914,7 @@ def _to_dataset(run, wall):
     s = np.asarray(r["sigma_mean"])
     identity = run.spec.identity()
     info = {"n_steps": int(s.size), "n_newton": int(run.n_newton), "wall_time": float(wall),
-            "error_estimate": _error_estimate(np.asarray(r["t"]), s) if s.size > 2
-            else float("nan")}
+            "error_estimate": error_estimate(run)}
     numerics = identity.pop("numerics_fingerprint"), identity.pop("solver_version")
     info.update(numerics_fingerprint=numerics[0], solver_version=numerics[1])
     return run_dataset({k: r[k] for k in SERIES}, fields=fields, status=run.status,

@@ -1,6 +1,7 @@
 """The certified default numerics of the circular punch (docs/certification_axisymmetric.md)
 against the refined references of docs/axisymmetric_reference.json (both element sizes
-/4, time steps /4: benchmarks/certify_axisymmetric.py --study), on cheap cases."""
+/4, time steps /4, and their Richardson extrapolation: benchmarks/certify_axisymmetric.py
+--study), on cheap cases."""
 import json
 import os
 
@@ -11,8 +12,9 @@ from adhesion_db.physics.greens import MAX_CENTER_A, MAX_EDGE_A
 
 REFS = os.path.join(os.path.dirname(__file__), "..", "..", "docs",
                     "axisymmetric_reference.json")
-#: the tolerance certified over the study's 28 cases (worst measured 0.38 %)
-TOL_PCT = 0.5
+#: the tolerance certified over the study's 28 cases (solver version 4: worst measured
+#: 0.016 % against the extrapolated references, 0.058 % against the finest level)
+TOL_PCT = 0.1
 
 
 def _refs():
@@ -35,33 +37,42 @@ def _run(name, **kw):
 
 
 def _mesh_over(name, g):
-    """Both effective element sizes (after the caps of graded_mesh) divided by g."""
+    """Both effective element sizes of the default (after the caps of graded_mesh)
+    divided by g."""
     a = _refs()[name]["case"]["a_a0"]
-    he = min(0.16, MAX_EDGE_A * a)
-    hc = max(min(1.3, MAX_CENTER_A * a), he)
+    d = adb.physics.numerics.Numerics()
+    he = min(d.edge_a0, MAX_EDGE_A * a)
+    hc = max(min(d.center_a0, MAX_CENTER_A * a), he)
     return dict(edge_a0=he / g, center_a0=hc / g)
 
 
 @pytest.mark.parametrize("name", ["a32-b3.24", "bd-std"])
 def test_default_within_certified_tolerance(name):
-    ref = _refs()[name]
+    data = json.load(open(REFS))
+    ref = data["cases"][name]
     s = _run(name)
-    err = 100 * (s / ref["sigma_po"] - 1)
-    assert abs(err) < TOL_PCT, f"{name}: default {s:.6f} vs refined {ref['sigma_po']:.6f}"
-    # the certification is of this solver: the default reproduces the study's value
+    err = 100 * (s / ref["extrapolated"] - 1)
+    assert abs(err) < TOL_PCT, f"{name}: default {s:.6f} vs extrapolated {ref['extrapolated']:.6f}"
+    # the certification is of this solver: the default reproduces the certified value
     # (steps are adaptive, so allow a few 1e-5 for roundoff moving a step)
-    assert s == pytest.approx(ref["levels"]["default"], rel=2e-4), (
-        f"{name}: the default ({s:.6f}) moved from the certified run "
-        f"({ref['levels']['default']:.6f}): rerun benchmarks/certify_axisymmetric.py --study")
+    certified = data["default"]
+    assert certified["solver_version"] == adb.physics.numerics.SOLVER_VERSION
+    assert s == pytest.approx(certified["runs"][name]["sigma_po"], rel=2e-4), (
+        f"{name}: the default ({s:.6f}) moved from the certified run: rerun "
+        f"benchmarks/certify_axisymmetric.py --record")
 
 
-def test_error_decreases_under_mesh_refinement():
-    """r = 1, thick-ish layer: a mesh error (the crack tip in the relaxing material), cut
-    by more than 2 when both element sizes are halved (observed order ~1.9)."""
+def test_nodal_rule_converges_and_the_blend_cancels_its_leading_error():
+    """r = 1, thick-ish layer: the crack tip in the relaxing material.  With the nodal rule
+    of the interaction (nodal_weight = 1) the mesh error comes from below and is cut by
+    more than 2 when both element sizes are halved (order ~1.9); the default blend of
+    nodal and Gauss rules on the default mesh is closer than the nodal rule on the mesh
+    halved."""
     name = "r1"
-    ref = _refs()[name]["sigma_po"]
-    e0 = _run(name) / ref - 1
-    e1 = _run(name, **_mesh_over(name, 2)) / ref - 1
-    assert abs(e0) < TOL_PCT / 100
-    assert e0 < 0 and e1 < 0                     # from below, as in the study
-    assert abs(e1) < 0.5 * abs(e0), (e0, e1)
+    ref = _refs()[name]["extrapolated"]
+    nodal = _run(name, nodal_weight=1.0) / ref - 1
+    nodal_half = _run(name, nodal_weight=1.0, **_mesh_over(name, 2)) / ref - 1
+    blend = _run(name) / ref - 1
+    assert nodal < 0 and nodal_half < 0
+    assert abs(nodal_half) < 0.5 * abs(nodal), (nodal, nodal_half)
+    assert abs(blend) < abs(nodal_half), (blend, nodal_half)

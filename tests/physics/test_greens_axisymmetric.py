@@ -63,7 +63,8 @@ def test_hat_transforms_against_quadrature():
         for q, z in enumerate(xi):
             v = integrate.quad(lambda s: hat(s) * s * special.j0(z * s), lo, hi, points=[r[j]],
                                epsabs=1e-18, epsrel=1e-13, limit=500)[0]
-            assert abs(N[j, q] - v) < 1e-11 * max(abs(v), 1e-6 * hi * (hi - lo))
+            # (plus twice the absolute tolerance asked of QUADPACK)
+            assert abs(N[j, q] - v) < 1e-11 * max(abs(v), 1e-6 * hi * (hi - lo)) + 2e-18
 
 
 def _nested_halfspace_entry(m, n):
@@ -187,8 +188,12 @@ def test_compliance_symmetric_positive_definite(B):
 
 
 def test_ring_mesh_sizes():
-    h = np.diff(MESH.x)
-    assert abs(h[-1] * 64.85 - 0.16) < 0.01 and h.max() * 64.85 < 1.31
+    # the default: 0.12 a0 at the rim, growing to 0.18 a0 across the fine zone, at most
+    # 2.6 a0 at the axis
+    h = np.diff(MESH.x) * 64.85
+    assert abs(h[-1] - 0.12) < 0.005 and h.max() < 2.61
+    fine = MESH.x[1:] > 0.85
+    assert h[fine].max() == pytest.approx(0.18, abs=0.01)
     assert np.all(h > 0) and MESH.x[0] == 0 and MESH.x[-1] == 1
 
 

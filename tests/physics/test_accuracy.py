@@ -1,0 +1,149 @@
+"""Solver version 4: blended interaction quadrature, peak refinement, cost levers, and the
+error estimate stored with every run."""
+import math
+
+import numpy as np
+import pytest
+
+import adhesion_db.physics.solver as S
+from adhesion_db.physics.greens import graded_mesh, layer_compliance, make_foundation
+from adhesion_db.physics.greens_axisymmetric import ring_compliance, ring_mesh
+from adhesion_db.physics.interaction import LennardJones93
+from adhesion_db.physics.numerics import NODAL_WEIGHT, Numerics
+from adhesion_db.physics.solver import (StepProblem, _sampling_error, parabola_vertex,
+                                        simulate, tip_resolution)
+
+
+def test_parabola_vertex_of_a_synthetic_peak():
+    f = lambda x: 2.0 - 3.0 * (x - 0.3) ** 2  # noqa: E731
+    xv, yv = parabola_vertex(0.0, 0.5, 1.2, f(0.0), f(0.5), f(1.2))
+    assert xv == pytest.approx(0.3, abs=1e-12) and yv == pytest.approx(2.0, abs=1e-12)
+    assert all(math.isnan(v) for v in parabola_vertex(0.0, 1.0, 2.0, 0.0, 1.0, 3.0))
+    # a skewed peak sampled coarsely: the sampled maximum misses it, the sampling error
+    # (the vertex of the parabola through the samples around the maximum) says by how much
+    f = lambda t: 1.0 - 4.0 * (t - 0.5) ** 2 + 1.0 * (t - 0.5) ** 3  # noqa: E731
+    t = np.linspace(0.0, 1.0, 21) + 0.021
+    tt = np.linspace(0.0, 1.1, 400001)
+    miss = (f(tt).max() - f(t).max()) / f(tt).max()
+    assert miss > 1e-3
+    assert _sampling_error(t, f(t)) == pytest.approx(miss, rel=0.1)
+
+
+def test_peak_of_a_thin_layer_is_refined():
+    """Uniform detachment: a smooth, sharp maximum of sigma_mean.  Without the refinement
+    the sampled maximum misses it by up to ~0.4 % (docs/convergence.md); with it the
+    samples around the maximum put it within PEAK_RTOL."""
+    ds = simulate(a_a0=32.42, b_a0=0.3, rate=100.0, k=0.1)
+    t, s = ds.t.values, ds.sigma_mean.values
+    assert _sampling_error(t, s) <= 2 * S.PEAK_RTOL
+    assert 0.999 < s.max() <= 1.0
+
+
+def _problem(nodal_weight, geometry="plane"):
+    if geometry == "plane":
+        mesh = graded_mesh(20.0, 0.12, 2.6, 0.15, 0.5)
+        comp = layer_compliance(mesh, 4.0 / 20.0, make_foundation())
+    else:
+        mesh = ring_mesh(20.0, 0.12, 2.6, 0.15, 0.5)
+        comp = ring_compliance(mesh, 4.0 / 20.0, make_foundation())
+    return StepProblem(comp, 3.0, LennardJones93(), 1e-9, nodal_weight)
+
+
+def test_gauss_part_integrates_the_mean_traction_measure():
+    """The Gauss part of the blend integrates the traction of the interpolated gap with
+    the measure of the mean traction: on a gap linear in x (exact for the interpolant)
+    the Gauss part alone (nodal_weight = 0) gives sigma_mean = int density p(H(x)) dx / 2,
+    computed here by adaptive quadrature."""
+    from scipy import integrate
+    law = LennardJones93()
+    for geometry, density in (("plane", lambda x: 2.0), ("axisymmetric", lambda r: 4.0 * r)):
+        P = _problem(0.0, geometry)
+        comp_x = np.asarray(P._L.cumsum())
+        H = 1.0 + 0.3 * np.concatenate([[0.0], comp_x])
+        mean = P.force(H).sum() / 2
+        exact = integrate.quad(lambda y: density(y) * law.traction(1.0 + 0.3 * y), 0.0, 1.0,
+                               epsabs=1e-14, epsrel=1e-12)[0] / 2
+        assert mean == pytest.approx(exact, rel=1e-6), geometry
+
+
+@pytest.mark.parametrize("geometry", ["plane", "axisymmetric"])
+def test_blended_interaction_gradient_and_hessian_are_consistent(geometry):
+    P = _problem(NODAL_WEIGHT, geometry)
+    rng = np.random.default_rng(1)
+    H = 1.0 + rng.random(P.n) * 1.5
+    Hf = H + 0.1 * rng.standard_normal(P.n)
+    inv = 1.0 / (P.S * 0.5)
+    Ke = P.Kst @ (H - Hf)
+    grad = inv * Ke + P.force(H)
+    hess = P.hessian(inv, *P.adhesive_hessian(H))
+    d = rng.standard_normal(P.n) * 1e-6
+    dE = P.energy_change(H, d, Ke, inv)
+    assert dE == pytest.approx(grad @ d + 0.5 * d @ hess @ d, rel=1e-6)
+    g2 = inv * (P.Kst @ (H + d - Hf)) + P.force(H + d)
+    assert np.allclose(g2 - grad, hess @ d, rtol=1e-5, atol=1e-14)
+    # a uniform gap: every quadrature integrates a constant exactly
+    f1, f2 = _problem(1.0, geometry).force(np.full(P.n, 1.3)), P.force(np.full(P.n, 1.3))
+    assert f1.sum() == pytest.approx(f2.sum(), rel=1e-12)
+
+
+def test_nodal_weight_setting():
+    assert Numerics().interaction_weight == NODAL_WEIGHT
+    assert Numerics(mesh="uniform", M=50).interaction_weight == 1.0
+    with pytest.raises(ValueError, match="nodal_weight"):
+        Numerics.resolve(M=50, nodal_weight=2.0)
+
+
+def test_levers_do_not_change_the_answer():
+    """The chord iteration and the snap kick change the path of the iterations, not the
+    converged states: sigma_po agrees to the solver tolerance.  The quadratic predictor
+    also changes where the max_ddelta cap relaxes (step_tol measures the predictor's
+    error), so the time steps: sigma_po then agrees to the time-step error."""
+    kw = dict(a_a0=20.0, b_a0=4.0, rate=1.0, k=0.1)
+    on = float(simulate(**kw).sigma_mean.max())
+    saved = dict(S.LEVERS)
+    try:
+        for lever, tol in (("chord", 1e-9), ("snap_kick", 1e-9), ("quad_predictor", 1e-4)):
+            S.LEVERS.update(saved)
+            S.LEVERS[lever] = False
+            off = float(simulate(**kw).sigma_mean.max())
+            assert abs(on / off - 1) < tol, lever
+    finally:
+        S.LEVERS.update(saved)
+
+
+def test_tip_resolution():
+    x = np.linspace(0.0, 1.0, 11)
+    H = np.where(x < 0.55, 1.0, 1.0 + 10 * (x - 0.55))   # nodes: 1 up to x = 0.5, then 1.5, 2.5
+    hp = 3 ** (1 / 6)
+    tip = 0.5 + (hp - 1.0) / 0.5 * 0.1                    # interpolated between the nodes
+    zone = 0.6 + (1.7 - 1.5) / 1.0 * 0.1
+    assert tip_resolution(x, H, hp) == pytest.approx((zone - tip) / 0.1, rel=1e-12)
+    assert math.isnan(tip_resolution(x, np.full(11, 1.05), 3 ** (1 / 6)))   # no crack
+
+
+REFINED = dict(max_ddelta=0.025, max_dH=0.0125, max_dac_a0=0.0625, step_tol=3e-3 / 16)
+
+
+@pytest.mark.parametrize("kw", [
+    dict(a_a0=32.42, b_a0=6.48, rate=0.3, k=0.1),       # slow viscoelastic crack
+    dict(a_a0=32.42, b_a0=0.3, rate=10.0, k=0.1),       # thin layer, uniform detachment
+    dict(a_a0=32.42, b_a0=6.48, rate=1.0, k=1.0),       # elastic, lattice trapping
+])
+def test_error_estimate_bounds_the_error_against_a_refined_run(kw):
+    """The stored error bar is at least the difference to a run with both element sizes
+    halved and every step control divided by 4 (and not absurdly larger than the default's
+    own error budget of 0.1 %)."""
+    ds = simulate(**kw)
+    est = float(ds.error_estimate)
+    ref = simulate(**kw, edge_a0=0.06, center_a0=1.3, **REFINED)
+    s, s_ref = float(ds.sigma_mean.max()), float(ref.sigma_mean.max())
+    diff = abs(s / s_ref - 1)
+    assert est >= diff, (s, s_ref, est)
+    assert 1e-5 <= est < 1e-3
+
+
+def test_error_estimate_not_for_uncalibrated_numerics():
+    kw = dict(a_a0=20.0, b_a0=4.0, rate=10.0, k=0.1)
+    assert math.isnan(float(simulate(**kw, M=60).error_estimate))
+    assert math.isnan(float(simulate(**kw, nodal_weight=0.5).error_estimate))
+    assert float(simulate(**kw, nodal_weight=1.0).error_estimate) > 0
