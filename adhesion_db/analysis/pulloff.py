@@ -282,10 +282,12 @@ def pulloff(ds, *, degree=None, uniform_tol=UNIFORM_TOL, tail=True):
     Returns
     -------
     xarray.Dataset over the run dims (0-d for one run), lazy if ``ds`` is: sigma_po,
-    delta_po, delta_P, t_po, a_c_po, uniform_detachment, V_c, V_c_err, V_c_fit, V_c_window,
+    sigma_po_err, delta_po, delta_P, t_po, a_c_po, uniform_detachment, V_c, V_c_err, V_c_fit, V_c_window,
     dgamma_eff, w_sep, w_sep_paper, w_sep_tail, detached and (if present) status; units and
     long_name on each.
 
+    * sigma_po_err: sigma_po times the run's ``error_estimate`` (the solver's calibrated
+      bound of its discretisation error, NaN where the numerics are not calibrated).
     * V_c = -(d(a_c/a)/d(t/tau)) a/h0, a/h0 = (a/a0) 9 sqrt3 pi/(32 Sigma0) (eq. a0); NaN
       for uniform detachment.  Estimator and V_c_err: :func:`_crack_speed`.
     * dgamma_eff: eq. dgeff, sigma_po^2 Sigma0 b_hat/(2 alpha_LJ) (a/a_c_po)^2 with
@@ -358,7 +360,11 @@ def pulloff(ds, *, degree=None, uniform_tol=UNIFORM_TOL, tail=True):
     w_paper = xr.where(detached == 1, r["work"] + w_tail, np.nan)
     out = {k: r[k] for k in ("sigma_po", "delta_po", "delta_P", "t_po", "a_c_po",
                              "uniform_detachment", "V_c_fit", "V_c_window")}
+    # the solver's error bar of sigma_po (relative, stored with the run: solver.error_estimate)
+    rel_err = (ds["error_estimate"].reset_coords(drop=True) if "error_estimate" in ds.variables
+               else xr.full_like(r["sigma_po"], np.nan))
     out.update(
+        sigma_po_err=r["sigma_po"] * rel_err,
         V_c=-r["slope"] * a_h0,
         V_c_err=r["slope_err"] * a_h0,
         dgamma_eff=r["sigma_po"] ** 2 * Sigma0 * b_hat / (2.0 * law.work)
