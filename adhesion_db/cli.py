@@ -293,7 +293,15 @@ def add_info_parser(sub):
     p.add_argument("file", metavar="FILE", help="netCDF store")
     p.add_argument("--json", action="store_true", help="print the description as JSON")
     p.add_argument("--verify", action="store_true",
-                   help="check every checksum of the file and the journal; exit 1 if one fails")
+                   help="check the store's checksums (the whole-file crc32 and the manifest "
+                        "of the metadata and per-run variables; a file without the "
+                        "whole-file crc32 is checked as with --deep) and every journal "
+                        "entry; exit 1 if one fails")
+    p.add_argument("--deep", action="store_true",
+                   help="--verify, and also read every chunk of every time series and field "
+                        "and check each run's crc32 and padding (reads the whole file; finds "
+                        "damage the whole-file crc32 cannot see: bytes changed before that "
+                        "checksum was computed)")
     p.set_defaults(func=cmd_info)
     return p
 
@@ -342,13 +350,48 @@ def describe(path) -> dict:
     }
 
 
+def _verify_lines(rep, deep) -> list[str]:
+    from .database.ncfile import read_trailer
+    try:
+        sealed = read_trailer(rep.path) is not None
+    except OSError:
+        sealed = False
+    how = ("every chunk read, each run's crc32 and padding checked" if deep or not sealed else
+           "the whole-file crc32 and the manifest; --deep reads every chunk")
+    if rep.format is None:           # refused before its runs could be read
+        what = "the file was refused before its runs could be checked"
+    else:
+        what = (f"{rep.runs_verified} of {rep.runs} runs verified (format {rep.format}, "
+                f"checksums {'yes' if rep.checksums else 'no'}; {how})")
+    what += f"; journal: {rep.journal_good} entries intact, {rep.journal_damaged} damaged"
+    return ([f"verify     {'ok' if rep.ok else 'FAILED'}: {what}"]
+            + [f"  problem  {line}" for line in rep.problems])
+
+
 def cmd_info(args) -> int:
-    d = describe(args.file)
+    verify = args.verify or args.deep
     rep = None
-    if args.verify:
-        from .database.store import verify_store
-        rep = verify_store(args.file)
-        d["verify"] = rep.to_dict()
+    if verify:
+        from .database.store import StoreError, verify_store
+        try:
+            d = describe(args.file)
+        except StoreError:
+            # a store that cannot be opened: the check says what is wrong (exit 1)
+            rep = verify_store(args.file, deep=args.deep)
+            if rep.ok:
+                raise
+            if args.json:
+                print(json.dumps({"file": os.fspath(args.file),
+                                  "verify": {**rep.to_dict(), "deep": args.deep}},
+                                 indent=2, default=str))
+            else:
+                print(f"store      {args.file} ({os.path.getsize(args.file) / 1024:.1f} KiB)")
+                print("\n".join(_verify_lines(rep, args.deep)))
+            return 1
+        rep = verify_store(args.file, deep=args.deep)
+        d["verify"] = {**rep.to_dict(), "deep": args.deep}
+    else:
+        d = describe(args.file)
     if args.json:
         print(json.dumps(d, indent=2, default=str))
         return 0 if rep is None or rep.ok else 1
@@ -387,12 +430,7 @@ def cmd_info(args) -> int:
     for line in str(p.get("history") or "").splitlines():
         print(f"history    {line}")
     if rep is not None:
-        what = (f"{rep.runs_verified} of {rep.runs} runs verified (format {rep.format}, "
-                f"checksums {'yes' if rep.checksums else 'no'}); journal: {rep.journal_good} "
-                f"entries intact, {rep.journal_damaged} damaged")
-        print(f"verify     {'ok' if rep.ok else 'FAILED'}: {what}")
-        for line in rep.problems:
-            print(f"  problem  {line}")
+        print("\n".join(_verify_lines(rep, args.deep)))
         return 0 if rep.ok else 1
     return 0
 

@@ -346,3 +346,83 @@ def test_sweep_interrupted_in_the_api(tmp_path):
     assert (e.value.computed, e.value.stored, e.value.grid) == (2, 2, 4)
     assert "2 runs of this sweep saved" in str(e.value)
     assert int((adb.open_store(store).status != 0).sum()) == 2
+
+
+# --------------------------------------------------------------------------------------
+# info --verify --deep
+
+
+def _chunk_offset(path, name, cell):
+    """Byte offset and length of the compressed chunk of ``name`` at ``cell`` in the file
+    (found by decompressing the zlib streams of the file: chunks are shuffled + zlib)."""
+    import zlib
+
+    import netCDF4
+    import numpy as np
+    with netCDF4.Dataset(path) as nc:
+        nc.set_auto_maskandscale(False)
+        v = nc[name]
+        row = np.asarray(v[cell + (slice(0, v.chunking()[4]),)])
+    want = row.view(np.uint8).reshape(-1, row.itemsize).T.tobytes()     # shuffled
+    data = Path(path).read_bytes()
+    for off in range(len(data) - 2):
+        if data[off] == 0x78 and (data[off] * 256 + data[off + 1]) % 31 == 0:
+            d = zlib.decompressobj()
+            try:
+                out = d.decompress(data[off:off + len(want) + 4096])
+            except zlib.error:
+                continue
+            if out[:len(want)] == want:
+                return off, len(data[off:off + len(want) + 4096]) - len(d.unused_data)
+    raise AssertionError(f"chunk of {name} at {cell} not found")
+
+
+def _flipped_copy(src, dst, offset, reseal=False):
+    """A copy of ``src`` with the byte at ``offset`` flipped; ``reseal``: with its
+    whole-file crc32 trailer computed again over the damaged bytes (damage made before
+    the trailer was written, which only the deep check can see)."""
+    from adhesion_db.database import ncfile
+    b = bytearray(Path(src).read_bytes())
+    b[offset] ^= 0x55
+    if reseal:
+        assert ncfile.read_trailer(src) is not None
+        del b[-ncfile.TRAILER_SIZE:]
+    Path(dst).write_bytes(bytes(b))
+    if reseal:
+        ncfile.append_trailer(dst)
+    return str(dst)
+
+
+def test_info_verify_deep_refuses_a_flipped_byte_in_a_run(tmp_path, capsys):
+    store = tmp_path / "s.nc"
+    adb.sweep(store, a_a0=10.0, b_a0=[1.0, 3.0], rate=[0.1, 10.0], protocol=["T2"],
+              scheduler="serial", runner=SYN, progress=False)
+    assert cli.main(["info", str(store), "--verify", "--deep"]) == 0
+    out = capsys.readouterr().out
+    assert "verify     ok: 4 of 4 runs verified" in out and "every chunk read" in out
+    assert cli.main(["info", str(store), "--verify"]) == 0
+    assert "--deep reads every chunk" in capsys.readouterr().out
+    # a real byte flip inside the compressed sigma_mean chunk of the run (3, 10, 10, T2)
+    off, n = _chunk_offset(store, "sigma_mean", (1, 0, 1, 0))
+    flipped = _flipped_copy(store, tmp_path / "flipped.nc", off + n // 2)
+    for extra in (["--verify"], ["--verify", "--deep"], ["--deep"]):
+        assert cli.main(["info", flipped, *extra]) == 1, extra
+        out = capsys.readouterr().out
+        assert "verify     FAILED: the file was refused" in out, out
+        assert "fails its checksum" in out, out          # the whole-file crc32, first
+        assert "'sigma_mean'" in out, out                # the diagnosis names the variable
+    # the same flip under a whole-file crc32 computed over the damaged bytes: the shallow
+    # check trusts that checksum (and reads no series); the deep check reads every chunk
+    sealed = _flipped_copy(store, tmp_path / "sealed.nc", off + n // 2, reseal=True)
+    assert cli.main(["info", sealed, "--verify"]) == 0
+    assert "verify     ok" in capsys.readouterr().out
+    assert cli.main(["info", sealed, "--deep"]) == 1
+    out = capsys.readouterr().out
+    assert "verify     FAILED" in out and "every chunk read" in out, out
+    problems = [line for line in out.splitlines() if line.startswith("  problem")]
+    assert len(problems) == 1 and "'sigma_mean'" in problems[0] and "sealed.nc" in problems[0]
+    assert cli.main(["info", sealed, "--verify", "--deep", "--json"]) == 1
+    d = json.loads(capsys.readouterr().out)
+    assert d["verify"]["deep"] is True and d["verify"]["ok"] is False
+    assert any("'sigma_mean'" in p for p in d["verify"]["problems"])
+    assert d["runs"]["detached"] == 4                    # the description still shows
