@@ -308,9 +308,10 @@ def add_info_parser(sub):
 
 def describe(path) -> dict:
     """What ``adhesion-db info`` shows, as a dict."""
-    from .database.store import STATUS_FAILED, StoreLock, StoreLocked, open_store, read_journal
+    from .database.store import STATUS_FAILED, StoreLock, StoreLocked, journal_report, open_store
     from .schema import count_status
-    pending = len(read_journal(path, load=False).entries)   # all of them are in `ds`
+    journal = journal_report(path)
+    pending = journal["runs"]                # all of them are in `ds`
     ds = open_store(path)
     protos = [{"protocol": str(p), **{c: float(ds[c].values[i]) for c in
                                       ("delta0", "delta_load", "rate_load", "dwell")}}
@@ -344,7 +345,7 @@ def describe(path) -> dict:
                      "settings": json.loads(a.get("numerics", "{}")),
                      "fields": json.loads(a.get("fields", "[]"))},
         "runs": count_status(ds["status"]), "failed": failed, "n_failed_shown": len(failed),
-        "journal_pending": pending, "locked_by": lock,
+        "journal_pending": pending, "journal": journal, "locked_by": lock,
         "provenance": {k: a.get(k) for k in ("created", "updated", "version", "git_commit",
                                              "history")},
     }
@@ -422,6 +423,11 @@ def cmd_info(args) -> int:
     if d["journal_pending"]:
         print(f"journal    {d['journal_pending']} runs of an interrupted sweep not yet merged "
               f"(included above; the next sweep merges them)")
+    j = d["journal"]
+    if j["n_damaged"]:
+        where = ", ".join(f"{x['offset']}-{x['offset'] + x['bytes']}" for x in j["damaged"][:5])
+        print(f"journal    {j['n_damaged']} damaged entries (bytes {where}; their runs are "
+              f"missing, the next sweep computes them again)")
     if d["locked_by"]:
         print(f"lock       held by {d['locked_by']}")
     p = d["provenance"]
