@@ -8,7 +8,9 @@ Runs profiles (Fig. 7), thickness (Fig. 6), history (Table 1, Figs. 4-5), crack_
 are computed once (the later studies copy them from the earlier stores), so a second
 invocation computes nothing and only redraws the figures.  At the end it prints the runs
 per store, the wall time and the paper's claims against our numbers (the table of
-docs/paper.md, for the numerics chosen).
+docs/paper.md, for the numerics chosen); the tolerances of the checks are those of
+docs/paper.md (criteria under its table): the runs' error bars ``sigma_po_err``, the
+certified 0.1 % bound, and for eq. dgeff3 the numerical uncertainty of dgamma_eff.
 """
 from __future__ import annotations
 
@@ -17,8 +19,16 @@ import time
 
 import numpy as np
 
+import adhesion_db as adb
+from adhesion_db.physics.groups import a_over_h0
+
 from . import common as C
 from . import crack_speed, enhancement, history, profiles, thickness
+
+#: certification target of sigma_po (docs/certification.md): every pull-off within 0.1 %
+CERTIFIED = 1e-3
+#: "compare very well" on the paper's inset: a symbol is about 10 % wide on its log axis
+TOL_INSET = 0.10
 
 #: in this order: thickness copies the profile runs, the others copy thickness runs
 STUDIES = {"profiles": profiles, "thickness": thickness, "history": history,
@@ -33,10 +43,186 @@ def run(ctx, names=None):
         print(f"\n=== {name} ===", flush=True)
         keys[name] = STUDIES[name].run(ctx)
         keys[name]["seconds"] = time.perf_counter() - t1
+    keys["checks"] = checks(ctx)
     wall = time.perf_counter() - t0
     keys["wall_time"] = wall
     keys["computed"], keys["copied"] = ctx.computed, ctx.copied
     return keys
+
+
+# ------------------------------------------------------------------ checks of the claims
+def _open(ctx, name):
+    p = ctx.store(name)
+    return adb.open_store(p) if p.exists() else None
+
+
+def _last_step(ds):
+    """(a_c before - a_c at) and (t at - t before) of the step ending at the pull-off
+    sample of a_c (the last unloading sample with a_c > 0 up to the maximum of sigma_mean),
+    per run of ``ds`` (dims of its ``t`` but time, as adb.pulloff); NaN for a run without
+    such a step."""
+    dims = [d for d in ds["t"].dims if d != "time"]
+    t, ac, sg, st = (ds[v].transpose(*dims, "time").values for v in
+                     ("t", "a_c", "sigma_mean", "stage"))
+    da, dt = np.full(t.shape[:-1], np.nan), np.full(t.shape[:-1], np.nan)
+    j = np.arange(t.shape[-1])
+    for i in np.ndindex(t.shape[:-1]):
+        unl = (st[i] == 2) & np.isfinite(sg[i]) & np.isfinite(ac[i])
+        if not unl.any():
+            continue
+        ipo = int(np.argmax(np.where(unl, sg[i], -np.inf)))
+        k = j[unl & (ac[i] > 0) & (j <= ipo)]
+        if k.size >= 2 and unl[k[-1] - 1]:
+            da[i] = ac[i][k[-1] - 1] - ac[i][k[-1]]
+            dt[i] = t[i][k[-1]] - t[i][k[-1] - 1]
+    return da, dt
+
+
+def bounds_check(s, se, lo, loe, hi, hie):
+    """Viscoelastic sigma_po ``s`` (b x rate, bars ``se``) against the elastic E0 run ``lo``
+    and the E_inf run ``hi`` (over b, bars ``loe``, ``hie``): points outside by more than
+    the sum of both bars and by more than the certified 0.1 %."""
+    lo, loe, hi, hie = (np.asarray(x, float)[:, None] for x in (lo, loe, hi, hie))
+    below, above = lo - s, s - hi                      # > 0: outside
+    bars_lo, bars_hi = se + loe, se + hie
+    with np.errstate(invalid="ignore", divide="ignore"):
+        x_lo, x_hi = below / bars_lo, above / bars_hi
+    out_bars = (below > bars_lo) | (above > bars_hi)
+    out_cert = (below > CERTIFIED * lo) | (above > CERTIFIED * hi)
+    return {"n": int(np.isfinite(s).sum()), "has_bars": bool(np.isfinite(bars_lo).all()),
+            "out_bars": int(out_bars.sum()), "out_certified": int(out_cert.sum()),
+            "below_max": float(np.nanmax(below / lo)), "above_max": float(np.nanmax(above / hi)),
+            "bars_max": float(np.nanmax(np.maximum(x_lo, x_hi))),
+            "rel_bar_max": float(np.nanmax(se / s)), "out_bars_where": np.argwhere(out_bars)}
+
+
+def _reach(b, dev, tol):
+    """Largest b up to which every (sorted) b has |dev| <= tol (nan: not even the first)."""
+    ok = np.abs(dev) <= tol
+    n = int(np.argmin(ok)) if not ok.all() else len(ok)
+    return float(b[n - 1]) if n else math.nan
+
+
+def cohesive_check(b, s, se, e0):
+    """The cohesive plateau sigma_po = 1 for b < b0: per rate (columns of ``s``) and for the
+    E0 run, the largest b/a0 up to which every thinner layer is within 0.1 % of 1 and
+    within the run's own error bar; the verdict's two tests."""
+    b0 = float(adb.theory.b0())
+    m = np.asarray(b) < b0
+    b, s, se, e0 = np.asarray(b)[m], s[m], se[m], np.asarray(e0)[m]
+    thin = b <= b0 / 4
+    return {"b": b, "reach_certified": [_reach(b, 1 - s[:, j], CERTIFIED)
+                                        for j in range(s.shape[1])],
+            "reach_bar": [_reach(b, (1 - s[:, j]) / se[:, j], 1.0) for j in range(s.shape[1])],
+            "E0_reach_certified": _reach(b, 1 - e0, CERTIFIED), "E0_at_max_b": float(e0[-1]),
+            "min": float(np.nanmin(s)), "b_max": float(b[-1]),
+            "all_certified": bool(np.all(np.abs(1 - s) <= CERTIFIED)),
+            "thin_certified": bool(thin.any() and np.all(np.abs(1 - s[thin]) <= CERTIFIED))}
+
+
+def enhancement_check(b, a_list, dg, rel_sigma, rel_ac, gap):
+    """eq. dgeff3 where it says something: dgamma_eff(r = 100) (b x a) against (pi/4) b/a0
+    for b0 <= b < b0inf and against 1/k for b0inf <= b < b1(a).  Tolerance per run: its
+    numerical uncertainty 2 rel_sigma + 2 rel_ac + gap (certified sigma_po, the step of
+    a_c at the pull-off sample, the distance of r = 100 from the plateau)."""
+    b = np.asarray(b, float)
+    b0, b0inf = float(adb.theory.b0()), float(adb.theory.b0inf(C.K))
+    th = np.asarray(adb.theory.max_enhancement(b, C.K), float)[:, None]
+    lnr = np.log(dg / th)
+    known = math.isfinite(gap)
+    tol = 2 * rel_sigma + 2 * np.abs(rel_ac) + (gap if known else 0.0)
+    out = {"ranges": [], "tol_max": math.nan, "gap": gap, "gap_known": known}
+    used = np.zeros_like(lnr, bool)
+    for j, a in enumerate(a_list):
+        b1 = float(adb.theory.b1(a))
+        for name, m in (("b0 <= b < b0inf", (b >= b0) & (b < b0inf)),
+                        ("b0inf <= b < b1", (b >= b0inf) & (b < b1))):
+            if not m.any():
+                continue
+            used[m, j] = True
+            x = lnr[m, j]
+            w = int(np.argmax(np.abs(x)))
+            out["ranges"].append({"a/a0": a, "range": name, "n": int(m.sum()),
+                                  "mean": float(np.exp(x.mean())),
+                                  "worst": float(np.exp(x[w])), "worst_b": float(b[m][w]),
+                                  "within_tol": int(np.sum(np.abs(x) <= tol[m, j]))})
+    cb = b < b0
+    out["below_b0_dev"] = float(np.nanmax(np.abs(lnr[cb]))) if cb.any() else math.nan
+    if used.any():
+        out["tol_max"] = float(np.nanmax(tol[used]))
+        out["n"] = int(used.sum())
+        out["within_tol"] = int(np.sum(np.abs(lnr[used]) <= tol[used]))
+        out["within_inset"] = int(np.sum(np.abs(lnr[used]) <= math.log1p(TOL_INSET)))
+    return out
+
+
+def _vc_estimators(ds):
+    """The crack-speed study's fits with each V_c estimator: pulloff's auto, degree 1 and 2,
+    and a backward difference over the last step before pull-off."""
+    sel = dict(a_a0=C.A_A0, protocol="T2")
+    sub = ds.adb.sel(**sel).load()
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        po = {"auto": adb.pulloff(sub), "degree 1": adb.pulloff(sub, degree=1),
+              "degree 2": adb.pulloff(sub, degree=2)}
+    da, dt = _last_step(sub)
+    auto = po["auto"]
+    V = xr_like(auto.V_c, da / dt * a_over_h0(C.A_A0, C.SIGMA0))
+    po["backward difference"] = auto.assign(V_c=V.where(auto.V_c.notnull()))
+    out = {"V_c ratio": {}, "fits": {}}
+    for name, p in po.items():
+        p = p.transpose("b_a0", "rate")
+        if name != "auto":
+            r = (p.V_c / po["auto"].V_c.transpose("b_a0", "rate")).values
+            out["V_c ratio"][name] = (float(np.nanmin(r)), float(np.nanmax(r)))
+        out["fits"][name] = {law: crack_speed.fits(p, law)[0] for law in crack_speed.LAWS}
+    return out
+
+
+def xr_like(da, values):
+    return da.copy(data=np.asarray(values, float).reshape(da.shape))
+
+
+def checks(ctx):
+    """The numbers behind the claims' checks, from the stores of ``ctx`` (those present)."""
+    import warnings
+    out = {}
+    ds, e0, ei = (_open(ctx, n) for n in ("thickness", "elastic_E0", "elastic_Einf"))
+    if ds is not None and e0 is not None and ei is not None:
+        b = sorted(float(x) for x in ds.b_a0.values)
+        rates = sorted(float(x) for x in ds.rate.values)
+        v = C.pulloff(ds, b_a0=b, a_a0=C.A_A0, rate=rates, protocol="T2").transpose("b_a0", "rate")
+        lo = C.pulloff(e0, b_a0=b, a_a0=C.A_A0, rate=C.ELASTIC_RATE, protocol="T2")
+        bk = [round(x * C.K, 10) for x in b]
+        hi = C.pulloff(ei, b_a0=bk, a_a0=round(C.A_A0 * C.K, 10), rate=C.ELASTIC_RATE,
+                       protocol="T2")
+        s, se = v.sigma_po.values, v.sigma_po_err.values
+        out["bounds"] = bounds_check(s, se, lo.sigma_po.values, lo.sigma_po_err.values,
+                                     hi.sigma_po.values, hi.sigma_po_err.values)
+        out["bounds"]["b"], out["bounds"]["rates"] = b, rates
+        out["cohesive"] = cohesive_check(b, s, se, lo.sigma_po.values)
+        out["cohesive"]["rates"] = rates
+    cs = _open(ctx, "crack_speed")
+    gap = math.nan
+    if cs is not None:
+        out["vc"] = _vc_estimators(cs)
+        p = C.pulloff(cs, a_a0=C.A_A0, protocol="T2").transpose("b_a0", "rate")
+        if p.sizes["rate"] >= 2 and math.isclose(float(p.rate[-1]), C.RATE_ENH):
+            dg = p.dgamma_eff.values
+            gap = float(np.nanmax(np.abs(dg[:, -1] / dg[:, -2] - 1)))
+    en = _open(ctx, "enhancement")
+    if en is not None:
+        sub = en.adb.sel(rate=C.RATE_ENH, protocol="T2").load()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            p = adb.pulloff(sub)
+        da, _ = _last_step(sub)
+        p = p.assign(da=(p.sigma_po.dims, da)).transpose("b_a0", "a_a0")
+        out["enhancement"] = enhancement_check(
+            p.b_a0.values, [float(a) for a in p.a_a0.values], p.dgamma_eff.values,
+            (p.sigma_po_err / p.sigma_po).values, (p.da / p.a_c_po).values, gap)
+    return out
 
 
 def _fmt(v, f="{:.3g}"):
@@ -60,21 +246,34 @@ def claims(keys):
                  f"{max(h['sigma_po_fig4'].values()):.4f}",
             figure="Table 1, Figs. 4-5", holds=h["spread_max"] < 0.03))
     if t:
-        rows.append(dict(
-            claim="Viscoelastic sigma_po lies between the elastic E0 and E_inf runs",
-            paper="perfectly bounded (Fig. 6, stars)",
-            ours=f"worst: {100 * t['bound_below_min']:+.2f} % vs E0 run, "
-                 f"{100 * t['bound_above_max']:+.2f} % vs E_inf run; "
-                 f"{t['bound_violations_1pct']} of {t['n_points']} points outside by > 1 %",
-            figure="Fig. 6", holds=t["bound_violations_1pct"] == 0))
-        coh = t["cohesive_mean"]
-        rows.append(dict(
-            claim="Cohesive plateau sigma_po = 1 for b < b0 = 1.27 a0, any rate",
-            paper="sigma_po -> 1 independent of rate and thickness",
-            ours=f"min sigma_po for b < b0: {t['cohesive_min']:.4f} (E0 run "
-                 f"{t['cohesive_E0_min']:.4f}); mean by rate " +
-                 ", ".join(f"{r:g}: {v:.4f}" for r, v in coh.items()),
-            figure="Fig. 6", holds=t["cohesive_min"] > 0.97))
+        bd, co = keys.get("checks", {}).get("bounds"), keys.get("checks", {}).get("cohesive")
+        if bd:
+            bars = (f"{bd['out_bars']} outside by more than the sum of both runs' error bars "
+                    f"(sigma_po_err, at most {100 * bd['rel_bar_max']:.3f} %; worst "
+                    f"{bd['bars_max']:.1f}x the bars)" if bd["has_bars"] else
+                    "no error bars (numerics not calibrated)")
+            rows.append(dict(
+                claim="Viscoelastic sigma_po lies between the elastic E0 and E_inf runs",
+                paper="perfectly bounded (Fig. 6, stars)",
+                ours=f"{bd['n']} points: worst {100 * -bd['below_max']:+.3f} % vs E0 run, "
+                     f"{100 * bd['above_max']:+.3f} % vs E_inf run; {bars}; "
+                     f"{bd['out_certified']} outside by more than the certified 0.1 %",
+                figure="Fig. 6",
+                holds=_verdict(bd["has_bars"] and bd["out_bars"] == 0,
+                               bd["out_certified"] == 0)))
+        if co:
+            rates = co["rates"]
+            rows.append(dict(
+                claim="Cohesive plateau sigma_po = 1 for b < b0 = 1.27 a0, any rate",
+                paper="sigma_po -> 1 independent of rate and thickness",
+                ours="within the certified 0.1 % of 1 for every b/a0 up to " + ", ".join(
+                    f"{_fmt(x, '{:g}')} (r = {r:g})" for r, x in zip(rates, co["reach_certified"]))
+                     + "; within the run's own error bar up to " + ", ".join(
+                    f"{_fmt(x, '{:g}')}" for x in co["reach_bar"]) +
+                     f"; min {co['min']:.4f} (b/a0 = {co['b_max']:g}); relaxed E0 run: "
+                     f"within 0.1 % up to b/a0 = {_fmt(co['E0_reach_certified'], '{:g}')}, "
+                     f"{co['E0_at_max_b']:.4f} at b/a0 = {co['b_max']:g}",
+                figure="Fig. 6", holds=_verdict(co["all_certified"], co["thin_certified"])))
         lo, hi, n = t["fit_window"]
         sl, sf = t["slope"], t["slope_fast"]
         flo, fhi, fn = t["fit_window_fast"]
@@ -134,8 +333,24 @@ def claims(keys):
                            f"{x['w_sep last/max']:.2f} of max" for x in pb),
             figure="Fig. 10",
             holds=all(x["w_sep first/max"] < 0.9 and x["w_sep last/max"] < 0.9 for x in pb)))
+        vc = keys.get("checks", {}).get("vc")
+        order = {"no": 0, "partly": 1, "yes": 2}
         for law, fig in (("greenwood", "Fig. 9"), ("persson_brener", "Fig. 11")):
             fr = cs["fits"][law]
+            verdict = lambda fr: _verdict(all(x["theory rms ln"] < 0.15 for x in fr),  # noqa
+                                          sum(x["theory rms ln"] < 0.15 for x in fr) >= 2)
+            holds, spread = verdict(fr), ""
+            if vc:
+                alt = [f[law] for f in vc["fits"].values()]
+                holds = min((verdict(f) for f in alt), key=order.get)
+                rng = lambda q, i: (min(f[i][q] for f in alt), max(f[i][q] for f in alt))  # noqa
+                spread = (f"; over the {len(alt)} V_c estimators (" + ", ".join(vc["fits"]) +
+                          "; V_c/auto " + ", ".join(f"{n}: {a:.2f}..{b:.2f}" for n, (a, b) in
+                                                   vc["V_c ratio"].items()) +
+                          "): rms ln " + ", ".join(
+                              "{:.3f}..{:.3f}".format(*rng("theory rms ln", i))
+                              for i in range(len(fr))) + "; m " + ", ".join(
+                              "{:.2f}..{:.2f}".format(*rng("m fit", i)) for i in range(len(fr))))
             rows.append(dict(
                 claim=f"{'Greenwood' if law == 'greenwood' else 'Persson-Brener'} "
                       "finite-size curves agree with dgamma_eff(V_c)",
@@ -143,28 +358,29 @@ def claims(keys):
                 ours="rms ln(theory/data): " + ", ".join(
                     f"b/a0 = {x['b/a0']:.4g}: {x['theory rms ln']:.2f}" for x in fr) +
                      "; fitted plateau m (theory): " + ", ".join(
-                    f"{x['m fit']:.2f}±{x['m se']:.2f} ({x['m theory']:.2f})" for x in fr),
-                figure=fig, holds=_verdict(all(x["theory rms ln"] < 0.15 for x in fr),
-                                           sum(x["theory rms ln"] < 0.15 for x in fr) >= 2)))
-    if en:
-        s = en["summary"]
-        parts, ok, part, exact = [], True, True, []
-        for x in s:
-            if x["range"] == "b < b0":
-                exact.append(x["max |ln ratio|"])
-                continue
-            parts.append(f"a/a0 = {x['a/a0']:g}, {x['range']}: ratio {x['mean ratio']:.2f} "
-                         f"(worst {math.exp(x['max |ln ratio|']):.2f}x off; a_c = a: "
-                         f"{x['mean ratio (a_c=a)']:.2f})")
-            ok &= x["max |ln ratio|"] < 0.1
-            part &= x["max |ln ratio|"] < 0.3
+                    f"{x['m fit']:.2f}±{x['m se']:.2f} ({x['m theory']:.2f})" for x in fr)
+                     + spread,
+                figure=fig, holds=holds))
+    ec = keys.get("checks", {}).get("enhancement")
+    if en and ec and ec.get("n"):
+        parts = [f"a/a0 = {x['a/a0']:g}, {x['range']}: mean {x['mean']:.2f}, worst "
+                 f"{x['worst']:.2f} (b/a0 = {x['worst_b']:g}), {x['within_tol']}/{x['n']} "
+                 "within tolerance" for x in ec["ranges"]]
+        gap = (f"r = 100 within {100 * ec['gap']:.2f} % of the plateau" if ec["gap_known"]
+               else "distance of r = 100 from the plateau not known (no crack_speed store)")
         rows.append(dict(
-            claim="dgamma_eff,max = (pi/4) b/a0 below b0inf and 1/k above",
+            claim="dgamma_eff,max = (pi/4) b/a0 for b0 <= b < b0inf (eq. dgeff3) and 1/k "
+                  "above (b < b1)",
             paper="inset of Fig. 9: numerics compare very well with eq. dgeff3",
-            ours="dgamma_eff(r=100)/eq. dgeff3, geometric mean: " +
-                 (f"b < b0: within {100 * (math.exp(max(exact)) - 1):.1f} %; " if exact else "")
-                 + "; ".join(parts),
-            figure="Fig. 9 inset", holds=_verdict(ok, part)))
+            ours=f"dgamma_eff(r=100) / eq. dgeff3 or 1/k, tolerance per run <= "
+                 f"{100 * ec['tol_max']:.1f} % (2x certified sigma_po, 2x the a_c step at "
+                 f"pull-off, {gap}): " + "; ".join(parts) +
+                 f"; in all {ec['within_tol']}/{ec['n']} within tolerance, "
+                 f"{ec['within_inset']}/{ec['n']} within {100 * TOL_INSET:.0f} %; below b0 "
+                 "the ratio is sigma_po^2 (a/a_c)^2 (claims 3, 6), within "
+                 f"{100 * math.expm1(ec['below_b0_dev']):.1f} % of 1, not a test of eq. dgeff3",
+            figure="Fig. 9 inset",
+            holds=_verdict(ec["within_tol"] == ec["n"], ec["within_inset"] == ec["n"])))
     return rows
 
 

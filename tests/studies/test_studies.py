@@ -9,6 +9,7 @@ import xarray as xr
 
 import adhesion_db as adb
 from adhesion_db.database.store import get_run
+from adhesion_db.studies import all as all_study
 from adhesion_db.studies import cli as study_cli
 from adhesion_db.studies import common as C
 
@@ -206,7 +207,7 @@ def test_shipped_elastic_bounds():
     b = visco.b_a0.values
     lo = e0.sel(b_a0=b, method="nearest").values[:, None]
     hi = einf.sel(b_a0=b, method="nearest").values[:, None]
-    tol = 0.01
+    tol = all_study.CERTIFIED                       # the certified 0.1 % of sigma_po
     assert np.all(visco.values >= lo * (1 - tol)), (visco.values / lo).min()
     assert np.all(visco.values <= hi * (1 + tol)), (visco.values / hi).max()
     # and the elastic runs themselves sit near eq. (regimes)
@@ -244,3 +245,87 @@ def test_shipped_axisymmetric_history_negligible():
     s = po.sigma_po.sel(a_a0=C.A_A0, rate=C.RATE_HISTORY)
     spread = (s.max("protocol") - s.min("protocol")) / s.sel(protocol="T2")
     assert float(spread.max()) < 0.05
+
+
+# ------------------------------------------------------------ the checks of the claims
+def test_bounds_check_fails_outside_the_error_bars():
+    s = np.array([[0.5, 0.6]]); se = np.full_like(s, 1e-4)
+    lo, hi, bar = [0.4], [0.6], [1e-5]
+    ok = all_study.bounds_check(s, se, lo, bar, hi, bar)
+    assert ok["out_bars"] == 0 and ok["out_certified"] == 0
+    bad = all_study.bounds_check(s + [[0.0, 3e-4]], se, lo, bar, hi, bar)   # 0.05 % above
+    assert bad["out_bars"] == 1 and bad["out_certified"] == 0
+    assert bad["bars_max"] > 1
+    worse = all_study.bounds_check(s + [[0.0, 0.01]], se, lo, bar, hi, bar)
+    assert worse["out_certified"] == 1
+
+
+def test_cohesive_check_needs_every_rate_on_the_plateau():
+    b = np.array([0.1, 0.3, 0.68, 1.0])
+    flat = np.ones((4, 2)); se = np.full_like(flat, 2e-5)
+    c = all_study.cohesive_check(b, flat, se, np.ones(4))
+    assert c["all_certified"] and c["thin_certified"] and c["reach_certified"] == [1.0, 1.0]
+    slow = flat.copy(); slow[2:, 0] = [0.998, 0.99]        # the slow rate leaves at b ~ b0
+    c = all_study.cohesive_check(b, slow, se, np.array([1, 1, 0.99, 0.92]))
+    assert not c["all_certified"] and c["thin_certified"]
+    assert c["reach_certified"] == [0.3, 1.0] and c["E0_reach_certified"] == 0.3
+    thin = slow.copy(); thin[0, 1] = 0.995                 # off the plateau even when thin
+    assert not all_study.cohesive_check(b, thin, se, np.ones(4))["thin_certified"]
+
+
+def test_enhancement_check_tests_eq_dgeff3_between_b0_and_b1():
+    b = np.array([0.3, 2.0, 6.485, 12.97, 32.4])
+    th = np.asarray(adb.theory.max_enhancement(b, C.K), float)[:, None]
+    zero = np.zeros((5, 1))
+    e = all_study.enhancement_check(b, [64.85], th.copy(), zero, zero, 0.0)
+    assert e["n"] == 4 and e["within_tol"] == 4            # b < b0 is not counted
+    # tolerance 2 x 1e-4 + 2 x 1 % + 0.5 % = 2.52 %: 2 % off passes, 5 % fails
+    e = all_study.enhancement_check(b, [64.85], th * 1.02, zero + 1e-4, zero + 0.01, 0.005)
+    assert e["within_tol"] == 4 and e["tol_max"] == pytest.approx(0.0252)
+    e = all_study.enhancement_check(b, [64.85], th * 1.05, zero + 1e-4, zero + 0.01, 0.005)
+    assert e["within_tol"] == 0 and e["within_inset"] == 4
+    e = all_study.enhancement_check(b, [64.85], th / 1.2, zero, zero, 0.0)
+    assert e["within_inset"] == 0
+    rows = all_study.claims({"enhancement": {"summary": []}, "checks": {"enhancement": e}})
+    assert rows[-1]["holds"] == "no"
+
+
+@pytest.fixture(scope="module")
+def shipped_checks():
+    """The claims' checks on the shipped stores (read only)."""
+    return all_study.checks(C.parse_args("x", "x", ["--out", str(DATA)]))
+
+
+def test_shipped_checks_physics(shipped_checks):
+    """The viscoelastic runs lie within their certified 0.1 % of the elastic bounds; every
+    rate reaches the cohesive plateau (within 0.1 %) for b <= b0/4, while the relaxed E0
+    limit is off it by more than 1 % at b/a0 = 1 (< b0); the fast limit is on it."""
+    bd, co = shipped_checks["bounds"], shipped_checks["cohesive"]
+    assert bd["has_bars"] and bd["n"] == 104 and bd["out_certified"] == 0
+    assert co["thin_certified"]
+    assert co["b_max"] == 1.0 and co["E0_at_max_b"] < 0.99
+    assert co["reach_certified"][-1] == 1.0                 # r = 100 up to b/a0 = 1
+    assert co["reach_certified"] == sorted(co["reach_certified"])   # faster: plateau longer
+
+
+def test_shipped_vc_estimators_move_the_fits_little(shipped_checks):
+    """The fitted plateau of Figs. 9 and 11 does not depend on the V_c estimator beyond
+    its standard error, and the estimators differ from each other (a real spread)."""
+    vc = shipped_checks["vc"]
+    assert set(vc["fits"]) == {"auto", "degree 1", "degree 2", "backward difference"}
+    assert any(abs(a - 1) > 0.02 or abs(b - 1) > 0.02 for a, b in vc["V_c ratio"].values())
+    for law in ("greenwood", "persson_brener"):
+        ref = vc["fits"]["auto"][law]
+        for f in vc["fits"].values():
+            for x, r in zip(f[law], ref):
+                assert abs(x["m fit"] - r["m fit"]) < 2 * r["m se"]
+                assert abs(x["theory rms ln"] - r["theory rms ln"]) < 0.02
+
+
+def test_shipped_enhancement_check_tolerance(shipped_checks):
+    """The tolerance of eq. dgeff3's check is the numerics' (a few per cent at most), and
+    the ratio tends to 1 below b0inf as the punch grows (a_c -> a)."""
+    en = shipped_checks["enhancement"]
+    assert en["gap_known"] and 0 < en["tol_max"] < 0.05
+    mid = [x["mean"] for x in en["ranges"] if x["range"] == "b0 <= b < b0inf"]
+    assert len(mid) == 3 and all(abs(m - 1) > abs(n - 1) for m, n in zip(mid, mid[1:]))
