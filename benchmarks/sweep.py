@@ -5,11 +5,11 @@ cluster is up), speed-up over 1 worker, the time spent writing the store per run
 journal entry of every run plus the merges) against the mean run time, and the store
 size per run.
 
-    python benchmarks/sweep.py               # the real solver, 16 runs
+    python benchmarks/sweep.py               # the real solver, 24 runs
     python benchmarks/sweep.py --synthetic   # a stand-in burning 0.3 s of CPU per run
 
-Targets (DESIGN.md, issue of the sweep): speed-up >= 1.8 on 2 cores, store overhead
-<= 5 % of a run's time.
+Targets (issue 12): 2 workers >= 1.85x one on the runs (the compute phase), the cluster's
+start-up (total - compute) beside it; store overhead <= 5 % of a run's time.
 """
 from __future__ import annotations
 
@@ -24,7 +24,7 @@ import sys
 import tempfile
 import time
 
-GRID = dict(a_a0=[32.42, 64.85], b_a0=[1.0, 3.24, 6.48, 12.97], rate=[0.1, 10.0],
+GRID = dict(a_a0=[32.42, 64.85], b_a0=[1.0, 3.24, 6.48, 12.97, 32.42, 100.0], rate=[0.1, 10.0],
             protocol=["T2"], k=0.1, Sigma0=0.05)
 
 

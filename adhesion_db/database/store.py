@@ -517,8 +517,7 @@ def _reader_attrs(sources, jc):
     return attrs
 
 
-_MERGE_IDENTITY = ("k", "Sigma0", "foundation", "nu", "material", "numerics_fingerprint",
-                   "solver_version", "numerics")
+_MERGE_IDENTITY = IDENTITY_ATTRS + ("numerics_fingerprint", "solver_version")
 _PROVENANCE = ("created", "updated", "version", "git_commit", "history", "fields")
 
 
@@ -539,6 +538,8 @@ def _expand(paths):
 
 def _identity_value(attrs, name):
     v = attrs.get(name)
+    if name == "geometry" and v is None:
+        return "plane"                 # a store without the attribute is of the strip
     if name == "material" and v:
         with contextlib.suppress(TypeError, ValueError):
             return json.loads(str(v))

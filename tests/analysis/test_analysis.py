@@ -240,3 +240,21 @@ def test_real_short_run_is_physical():
     assert 0.5 < float(po.a_c_po) < 0.999
     assert 0 < float(po.V_c_err) < 0.3 * float(po.V_c)
     assert 1.0 < float(po.w_sep) < 1.0 / k
+
+
+def test_sigma_po_err_carries_the_runs_error_estimate():
+    """pulloff's sigma_po_err is the solver's stored bar (relative) times sigma_po, run by
+    run on a store, and NaN for numerics it is not calibrated for (the paper's mesh)."""
+    from adhesion_db import open_store, shipped_store, simulate
+    ds = simulate(a_a0=20.0, b_a0=4.0, rate=10.0)
+    po = pulloff(ds)
+    assert float(po.sigma_po_err) == pytest.approx(float(po.sigma_po * ds.error_estimate),
+                                                   rel=1e-12)
+    assert 0 < float(po.sigma_po_err) < 1e-3 * float(po.sigma_po)
+    assert math.isnan(float(pulloff(simulate(a_a0=20.0, b_a0=4.0, rate=10.0, M=60))
+                            .sigma_po_err))
+    st = open_store(shipped_store("history"))
+    po = pulloff(st)
+    rel = (po.sigma_po_err / po.sigma_po).transpose(*st.error_estimate.dims)
+    np.testing.assert_allclose(rel.values, st.error_estimate.values, rtol=1e-12)
+    assert po.sigma_po_err.attrs["long_name"]

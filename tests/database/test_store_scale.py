@@ -179,6 +179,15 @@ def test_open_stores_refuses_a_mix(tmp_path):
         S.open_stores(tmp_path / "empty") if os.makedirs(tmp_path / "empty") is None else None
 
 
+def test_open_stores_refuses_plane_with_axisymmetric():
+    """The strip and the circular punch are different experiments: a plane store (which
+    carries no geometry attribute) and an axisymmetric one do not merge."""
+    th, ax = shipped_store("thickness"), shipped_store("axisymmetric_thickness")
+    with pytest.raises(S.StoreError, match=r"geometry is 'plane' in .*thickness\.nc but "
+                                           r"'axisymmetric' in .*axisymmetric_thickness\.nc"):
+        S.open_stores([th, ax])
+
+
 def test_open_stores_a_failed_run_gives_way(tmp_path):
     a, b = tmp_path / "a.nc", tmp_path / "b.nc"
     _sw(a, b_a0=[1.0, 2.0], rate=[1.0],
