@@ -34,6 +34,11 @@ from validation import VALIDATION  # noqa: E402
 
 #: V_c estimators of adb.pulloff compared here
 DEGREES = {"auto": None, "line": 1, "parabola": 2}
+#: V_c counts as defined at pull-off where the default's own fit error (V_c_err) is below
+#: FIT_MAX and the two refined levels agree within REF_MAX (else the crack hardly moves,
+#: or jumps from node to node: thin layers near uniform detachment, elastic layers)
+FIT_MAX, REF_MAX = 0.05, 0.02
+TARGET = 0.02
 
 
 def all_cases():
@@ -99,10 +104,11 @@ def run_all(names, path, jobs):
 
 def report(names, done):
     cases = all_cases()
-    print(f"{'case':22s} {'V_c ref':>10s} {'ref +-%':>8s} "
-          + " ".join(f"{'err ' + e + ' %':>14s}" for e in DEGREES)
-          + f" {'fit err %':>9s}")
+    print(f"| case | V_c ref | ref +- % | " + " | ".join(f"error {e} %" for e in DEGREES)
+          + " | fit error % | V_c defined |")
+    print("|---|---|---|" + "---|" * len(DEGREES) + "---|---|")
     worst = {e: (0.0, "") for e in DEGREES}
+    n_def = n_ok = 0
     for n in names:
         d = done.get((n, "default"))
         if d is None or d["uniform"]:
@@ -112,17 +118,26 @@ def report(names, done):
         if fine is None or mid is None:
             continue
         ref = fine["V_c_auto"]
-        bar = 100 * abs(mid["V_c_auto"] / ref - 1)
-        errs = {e: 100 * (d[f"V_c_{e}"] / fine[f"V_c_{e}"] - 1) for e in DEGREES}
-        for e, v in errs.items():
-            if math.isfinite(v):
-                worst[e] = max(worst[e], (abs(v), n))
-        fit = 100 * abs(d["V_c_err_auto"] / d["V_c_auto"])
-        print(f"{n:22s} {ref:10.4g} {bar:8.2f} "
-              + " ".join(f"{errs[e]:+14.2f}" for e in DEGREES) + f" {fit:9.2f}")
+        bar = abs(mid["V_c_auto"] / ref - 1)
+        errs = {e: d[f"V_c_{e}"] / fine[f"V_c_{e}"] - 1 for e in DEGREES}
+        fit = abs(d["V_c_err_auto"] / d["V_c_auto"])
+        defined = fit < FIT_MAX and bar < REF_MAX
+        if defined:
+            n_def += 1
+            n_ok += abs(errs["auto"]) <= TARGET
+            for e, v in errs.items():
+                if math.isfinite(v):
+                    worst[e] = max(worst[e], (100 * abs(v), n))
+        print(f"| {n} | {ref:.4g} | {100 * bar:.2f} | "
+              + " | ".join(f"{100 * errs[e]:+.2f}" for e in DEGREES)
+              + f" | {100 * fit:.2f} | {'yes' if defined else 'no'} |")
+    print()
+    print(f"V_c defined (fit error < {100 * FIT_MAX:.0f} %, refined levels within "
+          f"{100 * REF_MAX:.0f} %) on {n_def} cases; the default's V_c (auto) within "
+          f"{100 * TARGET:.0f} % on {n_ok} of them")
     for e, (v, n) in worst.items():
-        print(f"worst |error| of V_c ({e}, each estimator against itself on the finest "
-              f"level): {v:.2f} % ({n})")
+        print(f"worst |error| of V_c ({e}, against itself on the finest level) where "
+              f"defined: {v:.2f} % ({n})")
 
 
 def main(argv=None):
