@@ -61,7 +61,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 from convergence import (DEF, DT4, DT16, SIGMA_MAX, effective_sizes,  # noqa: E402
                          extrapolate, finest_factor, load, markdown, observed_order,
-                         parse_variant, provenance)
+                         parse_variant, provenance, run_tasks, cost_guess)
 
 REFS = os.path.join(HERE, "..", "docs", "axisymmetric_reference.json")
 GEOMETRY = "axisymmetric"
@@ -133,18 +133,6 @@ def levels(case):
             (f"mesh/{f}", mesh(f)), (f"mesh/{f} dt/4", {**mesh(f), **DT4})]
 
 
-def cost_guess(case, label):
-    f = 1.0
-    for tok in label.split():
-        if tok.startswith("mesh/"):
-            f = float(tok[5:]) ** 3
-        elif tok == "dt/4":
-            f *= 4
-        elif tok == "dt/16":
-            f *= 16
-    return f * (case["a_a0"] / A64) ** 3 * (5 if case["k"] == 1.0 else 1)
-
-
 def sim_kwargs(case, kw=None):
     """Keyword arguments of simulate for a case and extra numerics."""
     out = dict(protocol=case["protocol"], k=case["k"], Sigma0=0.05,
@@ -177,26 +165,7 @@ def run_all(names, path, jobs):
     tasks = [(n, CASES[n], lab, kw) for n in names for lab, kw in levels(CASES[n])
              if (n, lab) not in done]
     tasks.sort(key=lambda t: -cost_guess(t[1], t[2]))
-    print(f"{len(tasks)} runs to do ({len(done)} already in {path}), {jobs} jobs", flush=True)
-    t0 = time.perf_counter()
-    with open(path, "a") as fh:
-        if jobs > 1:
-            pool = mp.get_context("spawn").Pool(jobs, maxtasksperchild=1)
-            it = pool.imap_unordered(run_one, tasks)
-        else:
-            pool, it = None, map(run_one, tasks)
-        for i, rec in enumerate(it, 1):
-            fh.write(json.dumps(rec) + "\n")
-            fh.flush()
-            done[(rec["case"], rec["level"])] = rec
-            print(f"[{i}/{len(tasks)} {time.perf_counter() - t0:7.0f} s] {rec['case']:<18}"
-                  f"{rec['level']:<14} sigma_po = {rec['sigma_po']:.6f}  "
-                  f"{rec.get('n_unknowns', '-')} unknowns  {rec.get('n_steps', '-')} steps  "
-                  f"{rec['elapsed']:.1f} s  {rec['status']}", flush=True)
-        if pool is not None:
-            pool.close()
-            pool.join()
-    return done
+    return run_tasks(tasks, path, jobs, run_one, done)
 
 
 # ----------------------------------------------------------------------------- analysis

@@ -210,6 +210,32 @@ def load(path):
     return out
 
 
+def run_tasks(tasks, path, jobs, run, done):
+    """Run ``tasks`` (case, case dict, level label, kwargs) with ``run`` (a module-level
+    function, for the spawn pool) on ``jobs`` processes, appending one JSON line per run to
+    ``path`` (so an interrupted study resumes) and adding it to ``done``."""
+    print(f"{len(tasks)} runs to do ({len(done)} already in {path}), {jobs} jobs", flush=True)
+    t0 = time.perf_counter()
+    with open(path, "a") as fh:
+        if jobs > 1:
+            pool = mp.get_context("spawn").Pool(jobs, maxtasksperchild=1)
+            it = pool.imap_unordered(run, tasks)
+        else:
+            pool, it = None, map(run, tasks)
+        for i, rec in enumerate(it, 1):
+            fh.write(json.dumps(rec) + "\n")
+            fh.flush()
+            done[(rec["case"], rec["level"])] = rec
+            print(f"[{i}/{len(tasks)} {time.perf_counter() - t0:7.0f} s] {rec['case']:<22}"
+                  f"{rec['level']:<20} sigma_po = {rec['sigma_po']:.6f}  "
+                  f"{rec.get('n_unknowns', '-')} unknowns  {rec.get('n_steps', '-')} steps  "
+                  f"{rec['elapsed']:.1f} s  {rec['status']}", flush=True)
+        if pool is not None:
+            pool.close()
+            pool.join()
+    return done
+
+
 def run_all(names, path, jobs, uniform, variants=(), cases=None, level_fn=None):
     cases = CASES if cases is None else cases
     level_fn = levels if level_fn is None else level_fn
@@ -217,26 +243,7 @@ def run_all(names, path, jobs, uniform, variants=(), cases=None, level_fn=None):
     tasks = [(n, cases[n], lab, kw) for n in names
              for lab, kw in level_fn(cases[n], uniform, variants) if (n, lab) not in done]
     tasks.sort(key=lambda t: -cost_guess(t[1], t[2]))
-    print(f"{len(tasks)} runs to do ({len(done)} already in {path}), {jobs} jobs", flush=True)
-    t0 = time.perf_counter()
-    with open(path, "a") as fh:
-        if jobs > 1:
-            pool = mp.get_context("spawn").Pool(jobs, maxtasksperchild=1)
-            it = pool.imap_unordered(run_one, tasks)
-        else:
-            pool, it = None, map(run_one, tasks)
-        for i, rec in enumerate(it, 1):
-            fh.write(json.dumps(rec) + "\n")
-            fh.flush()
-            done[(rec["case"], rec["level"])] = rec
-            print(f"[{i}/{len(tasks)} {time.perf_counter() - t0:7.0f} s] {rec['case']:<16}"
-                  f"{rec['level']:<14} sigma_po = {rec['sigma_po']:.6f}  "
-                  f"{rec.get('n_unknowns', '-')} unknowns  {rec['elapsed']:.1f} s  "
-                  f"{rec['status']}", flush=True)
-        if pool is not None:
-            pool.close()
-            pool.join()
-    return done
+    return run_tasks(tasks, path, jobs, run_one, done)
 
 
 # ----------------------------------------------------------------------------- analysis

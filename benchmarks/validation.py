@@ -27,7 +27,6 @@ for _v in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 import argparse  # noqa: E402
 import json  # noqa: E402
 import math  # noqa: E402
-import multiprocessing as mp  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 
@@ -35,7 +34,8 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 from adhesion_db.physics.greens import MAX_CENTER_A, MAX_EDGE_A, graded_mesh  # noqa: E402
 from convergence import (DT4, DT16, FINEST_UNKNOWNS, SIGMA_MAX, extrapolate,  # noqa: E402
-                         load, markdown, provenance)
+                         cost_guess, load, markdown, provenance,
+                         run_tasks)
 
 #: the reference sequence is pinned to solver version 3's graded mesh (edge 0.16 a0, centre
 #: 1.3 a0, uniform fine zone), whatever the defaults are now
@@ -114,19 +114,6 @@ def run_one(task):
     return dict(case=name, level=label, kw=kw, **rec)
 
 
-def cost(task):
-    name, c, label, kw = task
-    f = 1.0
-    for tok in label.split():
-        if tok.startswith("mesh/"):
-            f = float(tok[5:]) ** 3
-        elif tok == "dt/4":
-            f *= 4
-        elif tok == "dt/16":
-            f *= 16
-    return f * (c["a_a0"] / 64.85) ** 3
-
-
 def analyse(name, res, cases=None):
     c = (cases or VALIDATION)[name]
     f = finest_factor(c["a_a0"])
@@ -173,25 +160,8 @@ def main(argv=None):
     if not a.table_only:
         tasks = [(n, cases[n], lab, kw) for n in names for lab, kw in levels(cases[n])
                  if (n, lab) not in done]
-        tasks.sort(key=lambda t: -cost(t))
-        print(f"{len(tasks)} runs to do", flush=True)
-        t0 = time.perf_counter()
-        with open(a.out, "a") as fh:
-            if a.jobs > 1:
-                pool = mp.get_context("spawn").Pool(a.jobs, maxtasksperchild=1)
-                it = pool.imap_unordered(run_one, tasks)
-            else:
-                pool, it = None, map(run_one, tasks)
-            for i, rec in enumerate(it, 1):
-                fh.write(json.dumps(rec) + "\n")
-                fh.flush()
-                done[(rec["case"], rec["level"])] = rec
-                print(f"[{i}/{len(tasks)} {time.perf_counter() - t0:7.0f} s] {rec['case']:<22}"
-                      f"{rec['level']:<20} {rec['sigma_po']:.6f} {rec['elapsed']:.1f} s "
-                      f"{rec['status']}", flush=True)
-            if pool is not None:
-                pool.close()
-                pool.join()
+        tasks.sort(key=lambda t: -cost_guess(t[1], t[2]))
+        run_tasks(tasks, a.out, a.jobs, run_one, done)
     rows = [analyse(n, done, cases) for n in names]
     print(markdown(rows, COLS))
 

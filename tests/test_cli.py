@@ -352,31 +352,6 @@ def test_sweep_interrupted_in_the_api(tmp_path):
 # info --verify --deep
 
 
-def _chunk_offset(path, name, cell):
-    """Byte offset and length of the compressed chunk of ``name`` at ``cell`` in the file
-    (found by decompressing the zlib streams of the file: chunks are shuffled + zlib)."""
-    import zlib
-
-    import netCDF4
-    import numpy as np
-    with netCDF4.Dataset(path) as nc:
-        nc.set_auto_maskandscale(False)
-        v = nc[name]
-        row = np.asarray(v[cell + (slice(0, v.chunking()[4]),)])
-    want = row.view(np.uint8).reshape(-1, row.itemsize).T.tobytes()     # shuffled
-    data = Path(path).read_bytes()
-    for off in range(len(data) - 2):
-        if data[off] == 0x78 and (data[off] * 256 + data[off + 1]) % 31 == 0:
-            d = zlib.decompressobj()
-            try:
-                out = d.decompress(data[off:off + len(want) + 4096])
-            except zlib.error:
-                continue
-            if out[:len(want)] == want:
-                return off, len(data[off:off + len(want) + 4096]) - len(d.unused_data)
-    raise AssertionError(f"chunk of {name} at {cell} not found")
-
-
 def _flipped_copy(src, dst, offset, reseal=False):
     """A copy of ``src`` with the byte at ``offset`` flipped; ``reseal``: with its
     whole-file crc32 trailer computed again over the damaged bytes (damage made before
@@ -393,7 +368,7 @@ def _flipped_copy(src, dst, offset, reseal=False):
     return str(dst)
 
 
-def test_info_verify_deep_refuses_a_flipped_byte_in_a_run(tmp_path, capsys):
+def test_info_verify_deep_refuses_a_flipped_byte_in_a_run(tmp_path, capsys, chunk_offset):
     store = tmp_path / "s.nc"
     adb.sweep(store, a_a0=10.0, b_a0=[1.0, 3.0], rate=[0.1, 10.0], protocol=["T2"],
               scheduler="serial", runner=SYN, progress=False)
@@ -403,7 +378,7 @@ def test_info_verify_deep_refuses_a_flipped_byte_in_a_run(tmp_path, capsys):
     assert cli.main(["info", str(store), "--verify"]) == 0
     assert "--deep reads every chunk" in capsys.readouterr().out
     # a real byte flip inside the compressed sigma_mean chunk of the run (3, 10, 10, T2)
-    off, n = _chunk_offset(store, "sigma_mean", (1, 0, 1, 0))
+    off, n = chunk_offset(store, "sigma_mean", (1, 0, 1, 0))
     flipped = _flipped_copy(store, tmp_path / "flipped.nc", off + n // 2)
     for extra in (["--verify"], ["--verify", "--deep"], ["--deep"]):
         assert cli.main(["info", flipped, *extra]) == 1, extra

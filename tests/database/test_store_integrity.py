@@ -34,27 +34,6 @@ def _copy(src, dst):
     return dst
 
 
-def _chunk_offset(path, name, cell):
-    """Byte offset and length of the compressed chunk of ``name`` at ``cell`` (found by
-    decompressing the zlib streams of the file)."""
-    with netCDF4.Dataset(path) as nc:
-        nc.set_auto_maskandscale(False)
-        v = nc[name]
-        row = np.asarray(v[cell + (slice(0, v.chunking()[4]),)])
-    want = row.view(np.uint8).reshape(-1, row.itemsize).T.tobytes()     # shuffled
-    data = path.read_bytes()
-    for off in range(len(data) - 2):
-        if data[off] == 0x78 and (data[off] * 256 + data[off + 1]) % 31 == 0:
-            d = zlib.decompressobj()
-            try:
-                out = d.decompress(data[off:off + len(want) + 4096])
-            except zlib.error:
-                continue
-            if out[:len(want)] == want:
-                return off, len(data[off:off + len(want) + 4096]) - len(d.unused_data)
-    raise AssertionError(f"chunk of {name} at {cell} not found")
-
-
 def _flip(path, offset, xor=0x55):
     b = bytearray(path.read_bytes())
     b[offset] ^= xor
@@ -76,9 +55,9 @@ def test_every_variable_has_a_checksum(small):
     assert S.verify_store(small, deep=True).runs_verified == 4
 
 
-def test_corrupt_chunk_is_a_named_error(small, tmp_path):
+def test_corrupt_chunk_is_a_named_error(small, tmp_path, chunk_offset):
     path = _copy(small, tmp_path / "s.nc")
-    off, n = _chunk_offset(path, "sigma_mean", (1, 0, 1, 0))
+    off, n = chunk_offset(path, "sigma_mean", (1, 0, 1, 0))
     _flip(path, off + n // 2)
     # refused before the netCDF library reads it (whole-file crc32), naming the variable
     with pytest.raises(S.StoreError, match=r"s\.nc: the file fails its checksum .*variable "
