@@ -89,11 +89,19 @@ def bounds_check(s, se, lo, loe, hi, hie):
         x_lo, x_hi = below / bars_lo, above / bars_hi
     out_bars = (below > bars_lo) | (above > bars_hi)
     out_cert = (below > CERTIFIED * lo) | (above > CERTIFIED * hi)
-    return {"n": int(np.isfinite(s).sum()), "has_bars": bool(np.isfinite(bars_lo).all()),
+    has_bars = bool(np.isfinite(bars_lo).all() and np.isfinite(bars_hi).all())
+    return {"n": int(np.isfinite(s).sum()), "has_bars": has_bars,
             "out_bars": int(out_bars.sum()), "out_certified": int(out_cert.sum()),
             "below_max": float(np.nanmax(below / lo)), "above_max": float(np.nanmax(above / hi)),
-            "bars_max": float(np.nanmax(np.maximum(x_lo, x_hi))),
-            "rel_bar_max": float(np.nanmax(se / s)), "out_bars_where": np.argwhere(out_bars)}
+            # no bars (uncalibrated numerics, e.g. the paper's M = 200): nan, not printed
+            "bars_max": _nanmax(np.maximum(x_lo, x_hi)),
+            "rel_bar_max": _nanmax(se / s), "out_bars_where": np.argwhere(out_bars)}
+
+
+def _nanmax(x):
+    """np.nanmax, nan (without a warning) when nothing is finite."""
+    x = np.asarray(x, float)
+    return float(np.nanmax(x)) if np.isfinite(x).any() else math.nan
 
 
 def _reach(b, dev, tol):
@@ -115,6 +123,8 @@ def cohesive_check(b, s, se, e0):
                                         for j in range(s.shape[1])],
             "reach_bar": [_reach(b, (1 - s[:, j]) / se[:, j], 1.0) for j in range(s.shape[1])],
             "E0_reach_certified": _reach(b, 1 - e0, CERTIFIED), "E0_at_max_b": float(e0[-1]),
+            "E0_at_min_b": float(e0[0]), "b_min": float(b[0]),
+            "at_min_b": [float(x) for x in s[0]], "has_bars": bool(np.isfinite(se).all()),
             "min": float(np.nanmin(s)), "b_max": float(b[-1]),
             "all_certified": bool(np.all(np.abs(1 - s) <= CERTIFIED)),
             "thin_certified": bool(thin.any() and np.all(np.abs(1 - s[thin]) <= CERTIFIED))}
@@ -147,9 +157,13 @@ def enhancement_check(b, a_list, dg, rel_sigma, rel_ac, gap):
                                   "worst": float(np.exp(x[w])), "worst_b": float(b[m][w]),
                                   "within_tol": int(np.sum(np.abs(x) <= tol[m, j]))})
     cb = b < b0
-    out["below_b0_dev"] = float(np.nanmax(np.abs(lnr[cb]))) if cb.any() else math.nan
+    out["below_b0_dev"] = _nanmax(np.abs(lnr[cb])) if cb.any() else math.nan
+    # no per-run tolerance where a run has no calibrated error bar (sigma_po_err NaN: the
+    # paper's uniform mesh): no ratio is then "within tolerance", so the verdict is at best
+    # partly
+    out["has_tol"] = bool(np.isfinite(tol[used]).all()) if used.any() else False
     if used.any():
-        out["tol_max"] = float(np.nanmax(tol[used]))
+        out["tol_max"] = _nanmax(tol[used])
         out["n"] = int(used.sum())
         out["within_tol"] = int(np.sum(np.abs(lnr[used]) <= tol[used]))
         out["within_inset"] = int(np.sum(np.abs(lnr[used]) <= math.log1p(TOL_INSET)))
@@ -225,10 +239,6 @@ def checks(ctx):
     return out
 
 
-def _fmt(v, f="{:.3g}"):
-    return "nan" if v is None or (isinstance(v, float) and not math.isfinite(v)) else f.format(v)
-
-
 def claims(keys):
     """The paper's claims against the numbers of ``keys`` (from :func:`run`): a list of
     dicts with claim, paper, ours, figure, holds."""
@@ -262,17 +272,32 @@ def claims(keys):
                 holds=_verdict(bd["has_bars"] and bd["out_bars"] == 0,
                                bd["out_certified"] == 0)))
         if co:
-            rates = co["rates"]
+            rates, b_min = co["rates"], co["b_min"]
+            reach = co["reach_certified"]
+            first = co.get("at_min_b", [math.nan] * len(rates))
+            if not any(math.isfinite(x) for x in reach):
+                certified = (f"within the certified 0.1 % of 1 at no b/a0 and no rate (at the "
+                             f"thinnest, b/a0 = {b_min:g}: {min(first):.4f}..{max(first):.4f})")
+            else:
+                certified = "within the certified 0.1 % of 1 for every b/a0 up to " + ", ".join(
+                    (f"{x:g}" if math.isfinite(x) else
+                     f"not even b/a0 = {b_min:g} ({s0:.4f})") + f" (r = {r:g})"
+                    for r, x, s0 in zip(rates, reach, first))
+            if co.get("has_bars", True):
+                bar = "within the run's own error bar up to " + ", ".join(
+                    f"{x:g}" if math.isfinite(x) else f"not even {b_min:g}"
+                    for x in co["reach_bar"])
+            else:
+                bar = "no error bars (numerics not calibrated)"
+            e0r = co["E0_reach_certified"]
+            e0 = (f"within 0.1 % up to b/a0 = {e0r:g}" if math.isfinite(e0r) else
+                  f"not within 0.1 % even at b/a0 = {b_min:g} "
+                  f"({co.get('E0_at_min_b', math.nan):.4f})")
             rows.append(dict(
                 claim="Cohesive plateau sigma_po = 1 for b < b0 = 1.27 a0, any rate",
                 paper="sigma_po -> 1 independent of rate and thickness",
-                ours="within the certified 0.1 % of 1 for every b/a0 up to " + ", ".join(
-                    f"{_fmt(x, '{:g}')} (r = {r:g})" for r, x in zip(rates, co["reach_certified"]))
-                     + "; within the run's own error bar up to " + ", ".join(
-                    f"{_fmt(x, '{:g}')}" for x in co["reach_bar"]) +
-                     f"; min {co['min']:.4f} (b/a0 = {co['b_max']:g}); relaxed E0 run: "
-                     f"within 0.1 % up to b/a0 = {_fmt(co['E0_reach_certified'], '{:g}')}, "
-                     f"{co['E0_at_max_b']:.4f} at b/a0 = {co['b_max']:g}",
+                ours=f"{certified}; {bar}; min {co['min']:.4f} (b/a0 = {co['b_max']:g}); "
+                     f"relaxed E0 run: {e0}, {co['E0_at_max_b']:.4f} at b/a0 = {co['b_max']:g}",
                 figure="Fig. 6", holds=_verdict(co["all_certified"], co["thin_certified"])))
         lo, hi, n = t["fit_window"]
         sl, sf = t["slope"], t["slope_fast"]
@@ -363,22 +388,32 @@ def claims(keys):
                 figure=fig, holds=holds))
     ec = keys.get("checks", {}).get("enhancement")
     if en and ec and ec.get("n"):
+        has_tol = ec.get("has_tol", math.isfinite(ec.get("tol_max", math.nan)))
         parts = [f"a/a0 = {x['a/a0']:g}, {x['range']}: mean {x['mean']:.2f}, worst "
-                 f"{x['worst']:.2f} (b/a0 = {x['worst_b']:g}), {x['within_tol']}/{x['n']} "
-                 "within tolerance" for x in ec["ranges"]]
+                 f"{x['worst']:.2f} (b/a0 = {x['worst_b']:g})" +
+                 (f", {x['within_tol']}/{x['n']} within tolerance" if has_tol else
+                  f", {x['n']} run{'s' if x['n'] != 1 else ''}") for x in ec["ranges"]]
         gap = (f"r = 100 within {100 * ec['gap']:.2f} % of the plateau" if ec["gap_known"]
                else "distance of r = 100 from the plateau not known (no crack_speed store)")
+        if has_tol:
+            tol = (f"tolerance per run <= {100 * ec['tol_max']:.1f} % (2x certified sigma_po, "
+                   f"2x the a_c step at pull-off, {gap})")
+            count = f"in all {ec['within_tol']}/{ec['n']} within tolerance, "
+        else:
+            tol = ("no per-run tolerance: the runs have no calibrated error bar (sigma_po_err "
+                   f"is NaN), so only the {100 * TOL_INSET:.0f} % test applies ({gap})")
+            count = "in all "
+        dev = ec.get("below_b0_dev", math.nan)
+        below = ("; below b0 the ratio is sigma_po^2 (a/a_c)^2 (claims 3, 6), within "
+                 f"{100 * math.expm1(dev):.1f} % of 1, not a test of eq. dgeff3"
+                 if math.isfinite(dev) else "; no run below b0")
         rows.append(dict(
             claim="dgamma_eff,max = (pi/4) b/a0 for b0 <= b < b0inf (eq. dgeff3) and 1/k "
                   "above (b < b1)",
             paper="inset of Fig. 9: numerics compare very well with eq. dgeff3",
-            ours=f"dgamma_eff(r=100) / eq. dgeff3 or 1/k, tolerance per run <= "
-                 f"{100 * ec['tol_max']:.1f} % (2x certified sigma_po, 2x the a_c step at "
-                 f"pull-off, {gap}): " + "; ".join(parts) +
-                 f"; in all {ec['within_tol']}/{ec['n']} within tolerance, "
-                 f"{ec['within_inset']}/{ec['n']} within {100 * TOL_INSET:.0f} %; below b0 "
-                 "the ratio is sigma_po^2 (a/a_c)^2 (claims 3, 6), within "
-                 f"{100 * math.expm1(ec['below_b0_dev']):.1f} % of 1, not a test of eq. dgeff3",
+            ours=f"dgamma_eff(r=100) / eq. dgeff3 or 1/k, {tol}: " + "; ".join(parts) +
+                 f"; {count}"
+                 f"{ec['within_inset']}/{ec['n']} within {100 * TOL_INSET:.0f} %" + below,
             figure="Fig. 9 inset",
             holds=_verdict(ec["within_tol"] == ec["n"], ec["within_inset"] == ec["n"])))
     return rows

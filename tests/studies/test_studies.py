@@ -290,6 +290,48 @@ def test_enhancement_check_tests_eq_dgeff3_between_b0_and_b1():
     assert rows[-1]["holds"] == "no"
 
 
+def test_claims_without_error_bars_say_so_not_nan():
+    """The paper's M = 200 numerics have no calibrated error bar (sigma_po_err NaN) and put
+    the cohesive plateau at 1 + 1/M = 1.005: the claims say so in words, never "nan", and
+    no NaN-slice warning is raised."""
+    import warnings
+    b = np.array([0.1, 0.3, 0.68, 1.0])
+    s = np.full((4, 2), 1.005); s[3, 0] = 0.9993
+    nan = np.full_like(s, np.nan)
+    th = np.asarray(adb.theory.max_enhancement(np.array([2.0, 6.485, 12.97]), C.K),
+                    float)[:, None]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        bd = all_study.bounds_check(s, nan, np.ones(4), np.full(4, np.nan),
+                                    np.full(4, 1.01), np.full(4, np.nan))
+        co = all_study.cohesive_check(b, s, nan, np.full(4, 1.005))
+        co["rates"] = [0.1, 1.0]
+        en = all_study.enhancement_check(np.array([2.0, 6.485, 12.97]), [64.85], th * 1.05,
+                                         np.full((3, 1), np.nan), np.zeros((3, 1)), 0.005)
+    assert not bd["has_bars"] and not co["has_bars"] and not en["has_tol"]
+    assert en["within_tol"] == 0 and en["within_inset"] == 3
+    t = {"fit_window": (2.55, 41.3, 8), "slope": {"r=0.1": (-0.5, 0.01)},
+         "slope_fast": {"r=0.1": (-0.5, 0.0)}, "fit_window_fast": (12.7, 82.6, 6)}
+    rows = all_study.claims({"thickness": t, "enhancement": {"summary": []},
+                             "checks": {"bounds": bd, "cohesive": co, "enhancement": en}})
+    text = {r["claim"].split()[0]: r for r in rows}
+    for r in rows:
+        assert "nan" not in r["ours"], r["ours"]
+    assert "no error bars" in text["Viscoelastic"]["ours"]
+    assert "at no b/a0 and no rate" in text["Cohesive"]["ours"]
+    assert "1.0050..1.0050" in text["Cohesive"]["ours"]
+    assert "no error bars" in text["Cohesive"]["ours"]
+    assert "not within 0.1 % even at b/a0 = 0.1" in text["Cohesive"]["ours"]
+    assert "no per-run tolerance" in text["dgamma_eff,max"]["ours"]
+    assert text["dgamma_eff,max"]["holds"] == "partly"     # all within 10 %, no tolerance
+    # one rate off the plateau from the first b: said per rate, still no "nan"
+    s2 = np.ones((4, 2)); s2[:, 1] = 1.005
+    co2 = all_study.cohesive_check(b, s2, np.full_like(s2, 1e-5), np.ones(4))
+    co2["rates"] = [0.1, 1.0]
+    r = all_study.claims({"thickness": t, "checks": {"cohesive": co2}})[0]
+    assert "nan" not in r["ours"] and "not even b/a0 = 0.1 (1.0050) (r = 1)" in r["ours"]
+
+
 @pytest.fixture(scope="module")
 def shipped_checks():
     """The claims' checks on the shipped stores (read only)."""
