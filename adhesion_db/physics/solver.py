@@ -66,28 +66,103 @@ MAX_PEAK_REFINE = 12
 #: the time-step error), snap_kick = a line search along the path direction before the
 #: damped descent of a snap.  chord and snap_kick change sigma_po by the solver
 #: tolerance only.
-LEVERS = {"chord": True, "quad_predictor": True, "snap_kick": True}
-_potrf = sla.get_lapack_funcs("potrf", dtype=np.float64)
-_potrs_raw = sla.get_lapack_funcs("potrs", dtype=np.float64)
+LEVERS = {"chord": True, "quad_predictor": True, "snap_kick": True, "window": True}
+_potrf_raw = sla.get_lapack_funcs("potrf", dtype=np.float64)
+_trsv = sla.get_blas_funcs("trsv", dtype=np.float64)
+
+
+def _potrf(hess):
+    """Cholesky factor (upper, LAPACK potrf) of the symmetric ``hess``, which it overwrites:
+    (cf, info).  The factor is computed in the storage of hess.T (Fortran order, no copy);
+    its lower triangle is left as it was (only the upper one is read by :func:`_potrs`)."""
+    return _potrf_raw(hess.T, overwrite_a=1, clean=0)
 
 
 def _potrs(cf, b):
-    """Solve with the Cholesky factor ``cf`` (LAPACK potrs); NaN if LAPACK reports an error."""
-    x, info = _potrs_raw(cf, b)
-    return x if info == 0 else np.full_like(b, np.nan)
+    """Solve with the Cholesky factor ``cf`` of :func:`_potrf`: two triangular solves (BLAS
+    trsv; 4-5x faster than LAPACK potrs with one right-hand side through scipy)."""
+    return _trsv(cf, _trsv(cf, b, trans=1), trans=0, overwrite_x=1)
 
 
 _MAX_DAMPED = 5000
+#: the damping of the descent of a snap drops to zero (Newton) below DAMP_ZERO
+DAMP_ZERO = 1e-6
 #: chord iteration: reuse the factor while successive steps shrink by at least CHORD_RHO
 CHORD_RHO = 0.3
+#: ... and while the compliance of the step is within CHORD_G of the factor's
+CHORD_G = 0.3
+#: a chord step below CHORD_FULL_STEP (the first of a solve, or one contracting by
+#: CHORD_RHO) is taken in full, without the energy line search
+CHORD_FULL_STEP = 1e-3
 _MAX_CHORD = 30
+#: the window of the chord factor (LEVERS["window"]): the nodes from WINDOW_AHEAD before
+#: the crack tip (into the contact zone) to WINDOW_BEHIND after it are ordered last in the
+#: factor, so that their block (the Schur complement) can be refactored alone with the
+#: adhesive Hessian of the current state; the factor is rebuilt in full once the tip comes
+#: within WINDOW_MARGIN nodes of the window's ends
+WINDOW_AHEAD = 12
+WINDOW_BEHIND = 10
+WINDOW_MARGIN = 3
 
 
 class _Factor:
-    """A Cholesky factor ``cf`` of the Hessian inv Kst + T at some state (inv = 1/(S c))."""
+    """A Cholesky factor ``cf`` of the Hessian J0 = inv Kst + T0 at some state (inv =
+    1/(S c)), with the tridiagonal adhesive part T0 (diagonal ``dg``, off-diagonal ``od``).
 
-    def __init__(self, cf, inv):
-        self.cf, self.inv = cf, inv
+    :meth:`step` is the chord step -J0^-1 (inv' Kst x + f) / g of a compliance with inv' =
+    g inv, without the product with the dense Kst: since inv Kst = J0 - T0,
+    J0^-1 (inv' Kst x + f) / g = x + J0^-1 (f / g - T0 x).
+
+    With a window (nodes lo..hi-1, ``perm`` orders them last): cf is the factor of the
+    permuted J0, whose trailing block is the factor of the window's Schur complement
+    ``S``; :meth:`refresh` replaces T0 on the window (its diagonal and inner off-diagonal)
+    by the adhesive Hessian of another state and refactors that block alone."""
+
+    def __init__(self, cf, inv, dg, od, window=None):
+        self.cf, self.inv, self.dg, self.od = cf, inv, dg, od
+        self.perm = None
+        if window is not None:
+            lo, hi, perm = window
+            m = hi - lo
+            self.lo, self.hi, self.m, self.perm = lo, hi, m, perm
+            self.iperm = np.argsort(perm)
+            U = np.triu(cf[-m:, -m:])
+            self.S = U.T @ U                      # the Schur complement of the window
+            self.dgW = dg[lo:hi].copy()
+            self.odW = od[lo:hi - 1].copy() if od is not None else None
+
+    def refresh(self, dg, od):
+        """T0 on the window <- (dg, od); False (factor unchanged) if that is indefinite."""
+        lo, hi, m = self.lo, self.hi, self.m
+        S = self.S.copy()
+        flat = S.reshape(-1)
+        flat[::m + 1] += dg[lo:hi] - self.dgW
+        if self.od is not None:
+            d = od[lo:hi - 1] - self.odW
+            flat[1::m + 1] += d
+            flat[m::m + 1] += d
+        c, info = _potrf(S)
+        if info != 0:
+            return False
+        self.cf[-m:, -m:] = c
+        self.dg[lo:hi] = dg[lo:hi]
+        if self.od is not None:
+            self.od[lo:hi - 1] = od[lo:hi - 1]
+        return True
+
+    def step(self, x, f, g):
+        r = f / g if g != 1.0 else f.copy()
+        r -= self.dg * x
+        od = self.od
+        if od is not None:
+            r[:-1] -= od * x[1:]
+            r[1:] -= od * x[:-1]
+        if self.perm is None:
+            y = _potrs(self.cf, r)
+        else:
+            y = _potrs(self.cf, r[self.perm])[self.iperm]
+        y += x
+        return np.negative(y, out=y)
 
 
 #: Gauss points per element of the Gauss part of the interaction quadrature
@@ -109,9 +184,11 @@ class StepProblem:
         self.S, self.law, self.tol = S, law, tol
         self.n = comp.n
         self._diag = np.diag_indices(self.n)
+        self._dflat = slice(None, None, self.n + 1)     # the diagonal of an n x n array, flat
         self.nw = float(nodal_weight)
         self._zero_off = np.zeros(max(self.n - 1, 0))
         self._fac = None                          # reused Cholesky factor (chord iteration)
+        self.n_refresh = 0                        # window refactorisations (see _Factor)
         self.n_fact = 0
         self.gauss = self.nw != 1.0
         self._ts = getattr(law, "traction_and_slope", None)
@@ -129,19 +206,23 @@ class StepProblem:
             self._c = W
             self._c0, self._c1 = W * (1.0 - xi), W * xi
             self._c00, self._c01, self._c11 = W * (1 - xi) ** 2, W * xi * (1 - xi), W * xi ** 2
+            # the same with the element lengths folded in (what force() uses)
+            Lh = h[:, None]
+            self._Lc0, self._Lc1 = Lh * self._c0, Lh * self._c1
+            self._Lc00, self._Lc01, self._Lc11 = Lh * self._c00, Lh * self._c01, Lh * self._c11
             self._wn = self.nw * self.w
-            i = np.arange(self.n - 1)
-            self._off = (i, i + 1)
-            self._offT = (i + 1, i)
+            # the first super- and sub-diagonal of an n x n array, flat
+            self._off = slice(1, None, self.n + 1)
+            self._offT = slice(self.n, None, self.n + 1)
 
     def _points(self, H):
         """The gaps at the nodes, then at the Gauss points of each element (row by row)."""
         n = self.n
         out = np.empty(n + (n - 1) * self._xi.size)
         out[:n] = H
-        np.multiply((H[1:] - H[:-1])[:, None], self._xi[None, :],
-                    out=out[n:].reshape(n - 1, -1))
-        out[n:].reshape(n - 1, -1)[:] += H[:-1, None]
+        g = out[n:].reshape(n - 1, -1)
+        np.multiply(np.subtract(H[1:], H[:-1])[:, None], self._xi, out=g)
+        np.add(g, H[:-1, None], out=g)
         return out
 
     def _law(self, X, slope):
@@ -161,17 +242,16 @@ class StepProblem:
         n = self.n
         s, d = self._law(self._points(H), hessian)
         sg = s[n:].reshape(n - 1, -1)
-        L = self._L
         f = self._wn * s[:n]
-        f[:-1] += L * np.einsum('ij,ij->i', sg, self._c0)
-        f[1:] += L * np.einsum('ij,ij->i', sg, self._c1)
+        f[:-1] += np.einsum('ij,ij->i', sg, self._Lc0)
+        f[1:] += np.einsum('ij,ij->i', sg, self._Lc1)
         if not hessian:
             return f
         dgp = d[n:].reshape(n - 1, -1)
         dg = self._wn * d[:n]
-        dg[:-1] += L * np.einsum('ij,ij->i', dgp, self._c00)
-        dg[1:] += L * np.einsum('ij,ij->i', dgp, self._c11)
-        return f, dg, L * np.einsum('ij,ij->i', dgp, self._c01)
+        dg[:-1] += np.einsum('ij,ij->i', dgp, self._Lc00)
+        dg[1:] += np.einsum('ij,ij->i', dgp, self._Lc11)
+        return f, dg, np.einsum('ij,ij->i', dgp, self._Lc01)
 
     def traction(self, H):
         """Traction coefficients of the hats, f / w (sigma_mean = w . sigma / 2)."""
@@ -185,30 +265,70 @@ class StepProblem:
         return dg, od
 
     def hessian(self, inv, dg, od):
-        hess = inv * self.Kst
-        hess[self._diag] += dg
+        hess = np.multiply(self.Kst, inv)
+        hess.reshape(-1)[self._dflat] += dg
         if self.gauss:
-            hess[self._off] += od
-            hess[self._offT] += od
+            flat = hess.reshape(-1)
+            flat[self._off] += od
+            flat[self._offT] += od
         return hess
 
     def add_hessian(self, hess, H):
         """Add the Hessian of the interaction energy to ``hess``."""
         dg, od = self.adhesive_hessian(H)
-        hess[self._diag] += dg
+        hess.reshape(-1)[self._dflat] += dg
         if self.gauss:
-            hess[self._off] += od
-            hess[self._offT] += od
+            flat = hess.reshape(-1)
+            flat[self._off] += od
+            flat[self._offT] += od
+
+    def _tip(self, H):
+        """The index of the crack tip (the last node with H <= H_peak), or None."""
+        closed = np.flatnonzero(H <= self.law.H_peak)
+        return int(closed[-1]) if closed.size else None
+
+    def _window(self, H):
+        """(lo, hi, perm) of the window around the crack tip, or None (LEVERS["window"]
+        off, no closed node, or a window of more than half the nodes)."""
+        if not LEVERS["window"]:
+            return None
+        tip = self._tip(H)
+        if tip is None:
+            return None
+        n = self.n
+        lo, hi = max(0, tip - WINDOW_AHEAD), min(n, tip + WINDOW_BEHIND + 1)
+        if 2 * (hi - lo) > n:
+            return None
+        perm = np.concatenate((np.arange(lo), np.arange(hi, n), np.arange(lo, hi)))
+        return lo, hi, perm
 
     def _factorise(self, inv, H):
-        """Cholesky factor of the Hessian at H (a _Factor), or None if it is indefinite."""
-        dg, od = self.adhesive_hessian(H)
+        """(Cholesky factor of the Hessian at H (a _Factor), or None if it is indefinite;
+        the nodal forces at H)."""
+        f, dg, od = self.force(H, hessian=True)
         hess = self.hessian(inv, dg, od)
+        window = self._window(H)
+        if window is not None:
+            hess = hess[np.ix_(window[2], window[2])]
         cf, info = _potrf(hess)
         if info != 0:
-            return None
+            return None, f
         self.n_fact += 1
-        return _Factor(cf, inv)
+        return _Factor(cf, inv, dg, od if self.gauss else None, window), f
+
+    def _refresh(self, fac, H, g):
+        """Refactor the window of ``fac`` at H for the step scale g (the chord step solves
+        with g J0: the window gets T / g, so that g J0 is the Hessian there): (ok, forces
+        at H); not ok if the tip has left the window or the window's block is indefinite
+        (then refactor in full)."""
+        f, dg, od = self.force(H, hessian=True)
+        tip = self._tip(H)
+        if tip is None or not (fac.lo + WINDOW_MARGIN <= tip < fac.hi - WINDOW_MARGIN):
+            return False, f
+        self.n_refresh += 1
+        if g != 1.0:
+            dg, od = dg / g, od / g
+        return fac.refresh(dg, od), f
 
     def energy_change(self, H, dH, Ke, inv):
         """Pi(H + dH) - Pi(H), accurate to the size of the change itself (so that descent
@@ -291,7 +411,10 @@ class StepProblem:
         is the scale factor g of the step).  The factor is of a positive definite Hessian,
         so every step is a descent direction of Pi and the iteration can converge only to
         a local minimum; a fresh factorisation that fails (indefinite Hessian) rejects the
-        step as in Newton's method."""
+        step as in Newton's method.  With a window (LEVERS["window"], see _Factor) the
+        window's block is refactored with the current state at the start of the solve and
+        before a full refactorisation (a refreshed factor is not a fresh one: its
+        convergence is tested as the chord's)."""
         Kst = self.Kst
         inv = 1.0 / (self.S * c)
         H = H.copy()
@@ -299,28 +422,41 @@ class StepProblem:
             return H, False, 0
         fresh = False
         fac = self._fac
-        if fac is not None and abs(fac.inv / inv - 1) >= 0.3:
+        if fac is not None and abs(fac.inv / inv - 1) >= CHORD_G:
             fac = None
         last, rho = None, 0.0
+        f = None                                 # the forces at H (None: not yet computed)
+        refreshes = 0
+        if fac is not None and fac.perm is not None:
+            ok, f = self._refresh(fac, H, inv / fac.inv)
+            refreshes = 1
+            if not ok:
+                fac = None
         for it in range(1, _MAX_CHORD + 1):
-            Ke = Kst @ (H - Hf)
-            grad = inv * Ke + self.force(H)
+            x = H - Hf
             if fac is None:
-                fac = self._factorise(inv, H)
+                fac, f = self._factorise(inv, H)
                 self._fac = fac
                 if fac is None:
                     return H, False, it
                 fresh, last = True, None
-            g = inv / fac.inv
-            y = _potrs(fac.cf, grad)
-            dH = -y / g
+            elif f is None:
+                f = self.force(H)
+            dH = fac.step(x, f, inv / fac.inv)
             big = float(np.max(np.abs(dH)))
             if not np.isfinite(big):
                 return H, False, it
             if last is not None:
                 rho = big / last
                 if rho > CHORD_RHO and not fresh:
-                    fac = None                   # contracting too slowly: refactor here
+                    # contracting too slowly: refactor the window, else in full, here
+                    if fac.perm is not None and refreshes < 3:
+                        ok, f = self._refresh(fac, H, inv / fac.inv)
+                        refreshes += 1
+                        last = None
+                        if ok:
+                            continue
+                    fac = None
                     continue
             if fresh:
                 if big < self.tol or (big < 1e-6 and big < 1e3 * self.tol ** 0.5
@@ -328,16 +464,19 @@ class StepProblem:
                     return H + dH, True, it
             elif last is not None and big * rho / (1.0 - rho) < self.tol:
                 return H + dH, True, it
-            if last is not None and rho < CHORD_RHO and big < 1e-3 and not np.any(dH < -0.5 * H):
-                s = 1.0                          # contracting: no line search
+            if ((last is None or rho < CHORD_RHO) and big < CHORD_FULL_STEP
+                    and not np.any(dH < -0.5 * H)):
+                s = 1.0                          # small step, contracting: no line search
             else:
-                s = self._line_search(H, dH, grad, Ke, inv, big)
+                Ke = Kst @ x
+                s = self._line_search(H, dH, inv * Ke + f, Ke, inv, big)
                 if s is None:
                     if fresh:
                         return H, False, it
                     fac = None
                     continue
             H = H + s * dH
+            f = None
             last = big * s
             fresh = False
         return H, False, _MAX_CHORD
@@ -364,13 +503,16 @@ class StepProblem:
                 sc *= 2.0
             if sbest > 0:
                 H = H + sbest * d
+        base = None                # (Ke, grad, Hessian) at H, kept while H does not move
         for it in range(1, _MAX_DAMPED + 1):
-            Ke = Kst @ (H - Hf)
-            grad = inv * Ke + self.force(H)
-            hess = inv * Kst
-            self.add_hessian(hess, H)
+            if base is None:
+                Ke = Kst @ (H - Hf)
+                f, dg, od = self.force(H, hessian=True)
+                grad = inv * Ke + f
+                base = self.hessian(inv, dg, od)
+            hess = base.copy()
             if lam:
-                hess[self._diag] += w * lam
+                hess.reshape(-1)[self._dflat] += w * lam
             cf, info = _potrf(hess)
             if info != 0:
                 lam = max(4.0 * lam, 1.0)
@@ -390,6 +532,7 @@ class StepProblem:
                 s = float(np.min(-0.5 * H[shrink] / dH[shrink]))
             if big * s < 1e-6 and lam == 0.0:          # quadratic regime: no line search
                 H = H + s * dH
+                base = None
                 continue
             slope = float(grad @ dH)
             while s > 1e-12:
@@ -400,7 +543,8 @@ class StepProblem:
                 lam = max(4.0 * lam, 1.0)
                 continue
             H = H + s * dH
-            lam = lam / (4.0 if s == 1.0 else 2.0) if lam > 1e-6 else 0.0
+            base = None
+            lam = lam / (4.0 if s == 1.0 else 2.0) if lam > DAMP_ZERO else 0.0
         return H, False, _MAX_DAMPED
 
 
@@ -441,6 +585,7 @@ class Run:
         elastic = float(np.sum(self.material.g)) == 0.0
         self._snap_post = SNAP_DDELTA_ELASTIC if elastic else SNAP_DDELTA_POST
         self._hpp = None
+        self._jump_of = None      # (H, H_new, jump) of the last accepted _step (cached)
         # the time series; "snap": whether the step into the sample was a snap
         self.records = {k: [] for k in ("t", "delta", "sigma_mean", "a_c", "stage", "snap")}
         self.snapshots = {}
@@ -490,6 +635,7 @@ class Run:
         Hn, ok, it = self.problem.solve(pred, Hf, c)
         self.n_newton += it
         if ok and self._jump(H, Hn) <= 1.0:
+            self._jump_of = (H, Hn, self._jump_val)
             return Hn, True, False
         if not allow_snap:
             return Hn, False, False
@@ -512,7 +658,8 @@ class Run:
         dac = abs(crack_ligament(self.x, Hn, hp) - crack_ligament(self.x, H, hp))
         # past the peak the crack speed is no longer an output: a looser control
         allowed = num.max_dac_a0 * (POST_PEAK_DAC if post else 1.0)
-        return max(dH, dac * self.a_a0 / allowed)
+        self._jump_val = max(dH, dac * self.a_a0 / allowed)
+        return self._jump_val
 
     def _peak_refinement(self, saved):
         """A smooth maximum of sigma_mean at the last sample but one: None, or (j, t_v), the
@@ -602,7 +749,9 @@ class Run:
             snap_in = snapped
             sig_n = self.problem.traction(Hn)
             u = e[:, None] * u + b[:, None] * sig[None, :] + f_new[:, None] * sig_n[None, :]
-            jump = self._jump(H, Hn)
+            jo = self._jump_of
+            jump = jo[2] if jo is not None and jo[0] is H and jo[1] is Hn else self._jump(H, Hn)
+            self._jump_of = None
             if snapped or Hprev is None:
                 self._hpp = None
             else:
