@@ -44,6 +44,7 @@ def run(ctx, names=None):
         keys[name] = STUDIES[name].run(ctx)
         keys[name]["seconds"] = time.perf_counter() - t1
     keys["checks"] = checks(ctx)
+    ctx.wait_for_figures()                 # rendered in the background meanwhile
     wall = time.perf_counter() - t0
     keys["wall_time"] = wall
     keys["computed"], keys["copied"] = ctx.computed, ctx.copied

@@ -109,8 +109,10 @@ class Context:
     scheduler: object = None       # None: a local cluster made on first need; "serial"
     workers: int = 2
     log: list = field(default_factory=list)   # one dict per store touched
+    pending_figures: list = field(default_factory=list)   # futures of figures being written
     _cluster: object = None
     _client: object = None
+    _figures: object = None
 
     @property
     def suffix(self) -> str:
@@ -146,11 +148,34 @@ class Context:
             self._client, self._cluster = start_local_cluster(self.workers)
         return self._client
 
+    # -- the figures, rendered in one background process (not with --quick)
+    def figure_writer(self):
+        if self.quick:
+            return None
+        if self._figures is None:
+            import multiprocessing
+            from concurrent.futures import ProcessPoolExecutor
+            self._figures = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context(
+                "spawn"))
+        return self._figures
+
+    def wait_for_figures(self):
+        """Wait until every figure is written; the first error of a figure is raised."""
+        futures, self.pending_figures = self.pending_figures, []
+        for f in futures:
+            f.result()
+
     def close(self):
-        if self._client is not None:
-            self._client.close()
-            self._cluster.close()
-            self._client = self._cluster = None
+        try:
+            self.wait_for_figures()
+        finally:
+            if self._figures is not None:
+                self._figures.shutdown()
+                self._figures = None
+            if self._client is not None:
+                self._client.close()
+                self._cluster.close()
+                self._client = self._cluster = None
 
     def __enter__(self):
         return self
@@ -416,32 +441,60 @@ def plt():
     return pyplot
 
 
+def _write_figure(fig, path, note):
+    """Render ``fig`` to ``path`` (PNG, 300 dpi) and its PDF twin, ``note`` in the metadata."""
+    for p, key in ((path, "Description"), (path.with_suffix(".pdf"), "Subject")):
+        fig.savefig(p, bbox_inches="tight", pad_inches=0.03, metadata={key: note})
+    return path
+
+
+def _write_pickled_figure(data, path, note):
+    import pickle
+    plt()                                   # the Agg backend and the style in this process
+    return _write_figure(pickle.loads(data), path, note)
+
+
 def save(fig, ctx: Context, name):
     """Save ``fig`` as PNG (300 dpi) and PDF (vector) in the figure folder; the numerics
     go into the files' metadata (Description), not onto the figure; returns the PNG's
-    path."""
+    path.  Outside ``--quick`` the rendering (most of a study's time when no run is
+    computed) goes to a background process of ``ctx`` while the study goes on; the context
+    waits for it on exit."""
+    import pickle
+
+    import matplotlib.pyplot as pyplot
     path = ctx.figure(name)
     note = f"adhesion_db {adb.__version__}, {ctx.numerics_label}" + (
         ", QUICK grid" if ctx.quick else "")
-    for p, key in ((path, "Description"), (path.with_suffix(".pdf"), "Subject")):
-        fig.savefig(p, bbox_inches="tight", pad_inches=0.03, metadata={key: note})
-    import matplotlib.pyplot as pyplot
+    writer = ctx.figure_writer()
+    if writer is None:
+        _write_figure(fig, path, note)
+        print(f"figure: {path}", flush=True)
+    else:
+        from adhesion_db.database.cluster import main_not_reimported
+        with main_not_reimported():         # the process starts on the first submit
+            fut = writer.submit(_write_pickled_figure, pickle.dumps(fig), path, note)
+        fut.add_done_callback(lambda f: f.exception() is None and print(
+            f"figure: {f.result()}", flush=True))
+        ctx.pending_figures.append(fut)
     pyplot.close(fig)
-    print(f"figure: {path}", flush=True)
     return path
+
+
+def _log_tick_label(v, _):
+    """0.1, 1, 10 ... as plain numbers, 10^k beyond (module level: figures pickle)."""
+    if v <= 0:
+        return ""
+    if 1e-3 <= v < 1e4:
+        return f"{v:g}"
+    e = math.log10(v)
+    return f"$10^{{{int(round(e))}}}$" if abs(e - round(e)) < 1e-9 else f"{v:.0e}"
 
 
 def log_axis(axis, minor_labels=False):
     """A log axis labelled 0.1, 1, 10 (not 10^-1) and no minor-tick labels cluttering it."""
     from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
-    def label(v, _):
-        if v <= 0:
-            return ""
-        if 1e-3 <= v < 1e4:
-            return f"{v:g}"
-        e = math.log10(v)
-        return f"$10^{{{int(round(e))}}}$" if abs(e - round(e)) < 1e-9 else f"{v:.0e}"
-    fmt = FuncFormatter(label)
+    fmt = FuncFormatter(_log_tick_label)
     axis.set_major_locator(LogLocator(base=10.0, subs=(1.0,) if not minor_labels else
                                       (1.0, 2.0, 5.0)))
     axis.set_major_formatter(fmt)

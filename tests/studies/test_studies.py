@@ -371,3 +371,26 @@ def test_shipped_enhancement_check_tolerance(shipped_checks):
     assert en["gap_known"] and 0 < en["tol_max"] < 0.05
     mid = [x["mean"] for x in en["ranges"] if x["range"] == "b0 <= b < b0inf"]
     assert len(mid) == 3 and all(abs(m - 1) > abs(n - 1) for m, n in zip(mid, mid[1:]))
+
+
+def test_figures_render_in_a_background_process(tmp_path):
+    """Outside --quick, save() hands the rendering to a background process: the PNG and
+    the PDF exist once the context is closed, with the numerics in their metadata, and a
+    figure that cannot be written raises at the close (not silently)."""
+    from adhesion_db.studies import common as C
+    plt = C.plt()
+    ctx = C.Context(store_dir=tmp_path, fig_dir=tmp_path)
+    fig, ax = plt.subplots()
+    ax.plot([1, 10, 100], [1, 2, 3])
+    C.loglog(ax, y=False)                          # a tick formatter that must pickle
+    with ctx:
+        path = C.save(fig, ctx, "background")
+        assert ctx.pending_figures                 # handed over, not drawn here
+    assert path.exists() and path.with_suffix(".pdf").exists()
+    from PIL import Image
+    assert "default numerics" in Image.open(path).info["Description"]
+    bad = C.Context(store_dir=tmp_path, fig_dir=tmp_path / "missing" / "dir")
+    fig, ax = plt.subplots()
+    with pytest.raises(FileNotFoundError):
+        with bad:
+            C.save(fig, bad, "nowhere")
