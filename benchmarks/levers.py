@@ -16,7 +16,13 @@ Configurations, cumulative (each adds one lever to the previous one):
  +chord      Newton with a reused Cholesky factor
  +quadpred   quadratic predictor
  +kick       line search along the path before the damped descent of a snap
- +mesh       edge 0.12 a0 growing to 0.18 a0 across the fine zone, centre 2.6 a0: the default
+ +mesh       edge 0.12 a0 growing to 0.18 a0 across the fine zone, centre 2.6 a0
+ +window     the chord factor's window at the crack tip, refactored alone at the start of
+             each solve (solver.LEVERS["window"]): the default
+
+The implementation speed-ups of 2026-12-16 (triangular solves by BLAS trsv, the chord
+step without the dense product, forces reused) are not levers: they apply to every
+configuration.
 
 Per case and configuration: the error against the reference of benchmarks/certify.py, the
 best of ``--repeat`` warm runs (after one cold run that builds the layer matrix), steps,
@@ -69,6 +75,7 @@ def configs():
     add("+quadpred", lev_upd=dict(quad_predictor=True))
     add("+kick", lev_upd=dict(snap_kick=True))
     add("+mesh", {k: None for k in V3_MESH})
+    add("+window", lev_upd=dict(window=True))
     return out
 
 

@@ -14,8 +14,9 @@ with the interaction energy E_int a blend of the nodal rule sum_i w_i phi(H_i) a
 the Gauss quadrature of phi of the interpolated gap (StepProblem; the blend cancels the
 leading mesh error, docs/convergence.md), and a stable equilibrium is a local minimum of
 Pi.  Each step is solved by Newton on Pi (Cholesky of the Hessian, reused while it
-contracts well: a chord iteration; energy line search, no step that more than halves a
-gap) from a quadratic extrapolation of the last states; an indefinite Hessian or a jump
+contracts well: a chord iteration, whose block of the nodes at the crack tip is
+refactored at every step; energy line search, no step that more than halves a gap)
+from a quadratic extrapolation of the last states; an indefinite Hessian or a jump
 larger than the step control allows rejects the step and shortens it.  At the shortest
 step (delta moves by less than ``SNAP_DDELTA`` h0) the jump is a genuine snap: it is
 followed by a line search along the path direction and a damped (Levenberg-Marquardt)
@@ -64,8 +65,9 @@ MAX_PEAK_REFINE = 12
 #: extrapolation of the last three states as the start of a step (the step_tol control
 #: measures this predictor's error, so switching it changes the steps: sigma_po moves by
 #: the time-step error), snap_kick = a line search along the path direction before the
-#: damped descent of a snap.  chord and snap_kick change sigma_po by the solver
-#: tolerance only.
+#: damped descent of a snap, window = the chord factor's window at the crack tip
+#: (refactored alone at the start of each solve, see _Factor).  chord, window and
+#: snap_kick change sigma_po by the solver tolerance only.
 LEVERS = {"chord": True, "quad_predictor": True, "snap_kick": True, "window": True}
 _potrf_raw = sla.get_lapack_funcs("potrf", dtype=np.float64)
 _trsv = sla.get_blas_funcs("trsv", dtype=np.float64)
@@ -85,8 +87,10 @@ def _potrs(cf, b):
 
 
 _MAX_DAMPED = 5000
-#: the damping of the descent of a snap drops to zero (Newton) below DAMP_ZERO
+#: the damping of the descent of a snap drops to zero (Newton) below DAMP_ZERO; a step
+#: below tol ends the descent at a damping up to DAMP_CONVERGED
 DAMP_ZERO = 1e-6
+DAMP_CONVERGED = 1e-3
 #: chord iteration: reuse the factor while successive steps shrink by at least CHORD_RHO
 CHORD_RHO = 0.3
 #: ... and while the compliance of the step is within CHORD_G of the factor's
@@ -151,18 +155,17 @@ class _Factor:
         return True
 
     def step(self, x, f, g):
-        r = f / g if g != 1.0 else f.copy()
-        r -= self.dg * x
+        r = self.dg * x                          # T0 x - f / g
+        r -= f if g == 1.0 else f * (1.0 / g)
         od = self.od
         if od is not None:
-            r[:-1] -= od * x[1:]
-            r[1:] -= od * x[:-1]
+            r[:-1] += od * x[1:]
+            r[1:] += od * x[:-1]
         if self.perm is None:
             y = _potrs(self.cf, r)
         else:
             y = _potrs(self.cf, r[self.perm])[self.iperm]
-        y += x
-        return np.negative(y, out=y)
+        return np.subtract(y, x, out=y)
 
 
 #: Gauss points per element of the Gauss part of the interaction quadrature
@@ -427,6 +430,7 @@ class StepProblem:
         last, rho = None, 0.0
         f = None                                 # the forces at H (None: not yet computed)
         refreshes = 0
+        h_lo = float(H.min())
         if fac is not None and fac.perm is not None:
             ok, f = self._refresh(fac, H, inv / fac.inv)
             refreshes = 1
@@ -458,14 +462,16 @@ class StepProblem:
                             continue
                     fac = None
                     continue
+            # whether the step more than halves a gap (only possible if big >= min(H) / 2)
+            halves = big >= 0.5 * h_lo and bool(np.any(dH < -0.5 * H))
             if fresh:
                 if big < self.tol or (big < 1e-6 and big < 1e3 * self.tol ** 0.5
-                                      and not np.any(dH < -0.5 * H)):
+                                      and not halves):
                     return H + dH, True, it
             elif last is not None and big * rho / (1.0 - rho) < self.tol:
                 return H + dH, True, it
             if ((last is None or rho < CHORD_RHO) and big < CHORD_FULL_STEP
-                    and not np.any(dH < -0.5 * H)):
+                    and not halves):
                 s = 1.0                          # small step, contracting: no line search
             else:
                 Ke = Kst @ x
@@ -476,6 +482,7 @@ class StepProblem:
                     fac = None
                     continue
             H = H + s * dH
+            h_lo -= big * s                      # a lower bound of min(H)
             f = None
             last = big * s
             fresh = False
@@ -522,8 +529,12 @@ class StepProblem:
             big = float(np.max(np.abs(dH)))
             if not np.isfinite(big):
                 return H, False, it
-            if lam == 0.0 and (big < self.tol or (big < 1e-6 and big < 1e3 * self.tol ** 0.5
-                                                  and not np.any(dH < -0.5 * H))):
+            # converged: Newton (lam = 0) as in _newton, or a step below tol at a damping
+            # too small to matter (the Hessian + lam W, lam <= DAMP_CONVERGED, is positive
+            # definite and the gradient is ~ tol)
+            if (big < self.tol and lam <= DAMP_CONVERGED) or (
+                    lam == 0.0 and big < 1e-6 and big < 1e3 * self.tol ** 0.5
+                    and not np.any(dH < -0.5 * H)):
                 self._fac = None
                 return H + dH, True, it
             s = 1.0
@@ -586,6 +597,7 @@ class Run:
         self._snap_post = SNAP_DDELTA_ELASTIC if elastic else SNAP_DDELTA_POST
         self._hpp = None
         self._jump_of = None      # (H, H_new, jump) of the last accepted _step (cached)
+        self._lig_memo = []       # [(H, crack_ligament)] of the last states
         # the time series; "snap": whether the step into the sample was a snap
         self.records = {k: [] for k in ("t", "delta", "sigma_mean", "a_c", "stage", "snap")}
         self.snapshots = {}
@@ -606,7 +618,7 @@ class Run:
         r["t"].append(t)
         r["delta"].append(delta)
         r["sigma_mean"].append(sm)
-        r["a_c"].append(crack_ligament(self.x, H, self.law.H_peak))
+        r["a_c"].append(self._ligament(H))
         r["stage"].append(stage)
         r["snap"].append(bool(snap))
         if sm > self.best[0]:
@@ -655,7 +667,7 @@ class Run:
         dH = float(np.max(np.abs(Hn - H) / np.maximum(1.0, H))) / (
             num.max_dH * (POST_PEAK_DH if post else 1.0))
         hp = self.law.H_peak
-        dac = abs(crack_ligament(self.x, Hn, hp) - crack_ligament(self.x, H, hp))
+        dac = abs(self._ligament(Hn) - self._ligament(H))
         # past the peak the crack speed is no longer an output: a looser control
         allowed = num.max_dac_a0 * (POST_PEAK_DAC if post else 1.0)
         self._jump_val = max(dH, dac * self.a_a0 / allowed)
@@ -688,6 +700,19 @@ class Run:
             return None
         self.n_peak_refine += 1
         return (0 if tv < x1 else 1), tv
+
+    def _ligament(self, H):
+        """crack_ligament of the state H, remembered for the last few states (by identity:
+        the states are not modified in place)."""
+        memo = self._lig_memo
+        for Hm, v in memo:
+            if Hm is H:
+                return v
+        v = crack_ligament(self.x, H, self.law.H_peak)
+        memo.append((H, v))
+        if len(memo) > 4:
+            del memo[0]
+        return v
 
     def _past_peak(self):
         sm = self.records["sigma_mean"]

@@ -94,7 +94,7 @@ def test_nodal_weight_setting():
 
 
 def test_levers_do_not_change_the_answer():
-    """The chord iteration and the snap kick change the path of the iterations, not the
+    """The chord iteration, its window and the snap kick change the path of the iterations, not the
     converged states: sigma_po agrees to the solver tolerance.  The quadratic predictor
     also changes where the max_ddelta cap relaxes (step_tol measures the predictor's
     error), so the time steps: sigma_po then agrees to the time-step error."""
@@ -102,13 +102,49 @@ def test_levers_do_not_change_the_answer():
     on = float(simulate(**kw).sigma_mean.max())
     saved = dict(S.LEVERS)
     try:
-        for lever, tol in (("chord", 1e-9), ("snap_kick", 1e-9), ("quad_predictor", 1e-4)):
+        for lever, tol in (("chord", 1e-9), ("snap_kick", 1e-9), ("window", 1e-8),
+                           ("quad_predictor", 1e-4)):
             S.LEVERS.update(saved)
             S.LEVERS[lever] = False
             off = float(simulate(**kw).sigma_mean.max())
             assert abs(on / off - 1) < tol, lever
     finally:
         S.LEVERS.update(saved)
+
+
+@pytest.mark.parametrize("geometry", ["plane", "axisymmetric"])
+def test_chord_factor_window_refresh_and_step(geometry):
+    """The chord step of a windowed factor (solver._Factor) is -(inv Kst + g T0)^-1 (inv
+    Kst x + f) with T0 the adhesive Hessian of the factorised state, replaced on the
+    window (nodes lo..hi-1: diagonal and inner off-diagonal) by that of the refreshed
+    state over g: checked against a dense solve."""
+    P = _problem(NODAL_WEIGHT, geometry)
+    x = np.concatenate([[0.0], np.cumsum(P._L)])
+    H = 1.0 + 0.01 * x + 8.0 * np.maximum(x - 0.6, 0.0) ** 1.5
+    inv0 = 1.0 / (P.S * 0.5)
+    fac, f0 = P._factorise(inv0, H)
+    assert fac is not None and fac.perm is not None
+    lo, hi = fac.lo, fac.hi
+    assert lo <= P._tip(H) < hi and 2 * (hi - lo) <= P.n
+    np.testing.assert_allclose(f0, P.force(H), rtol=1e-12, atol=1e-15)
+    rng = np.random.default_rng(3)
+    H2 = H + 1e-3 * rng.standard_normal(P.n)
+    g = 1.2
+    ok, f2 = P._refresh(fac, H2, g)
+    assert ok
+    _, dg2, od2 = P.force(H2, hessian=True)
+    _, dg0, od0 = P.force(H, hessian=True)
+    T = np.where((np.arange(P.n) >= lo) & (np.arange(P.n) < hi), dg2 / g, dg0)
+    inner = (np.arange(P.n - 1) >= lo) & (np.arange(P.n - 1) < hi - 1)
+    O = np.where(inner, od2 / g, od0)
+    np.testing.assert_allclose(fac.dg, T, rtol=1e-13)
+    np.testing.assert_allclose(fac.od, O, rtol=1e-13)
+    inv = g * inv0
+    J = inv * P.Kst + g * (np.diag(T) + np.diag(O, 1) + np.diag(O, -1))
+    xv = 0.1 * rng.standard_normal(P.n)
+    want = -np.linalg.solve(J, inv * (P.Kst @ xv) + f2)
+    np.testing.assert_allclose(fac.step(xv, f2, g), want, rtol=1e-8,
+                               atol=1e-10 * np.abs(want).max())
 
 
 def test_tip_resolution():
