@@ -97,7 +97,7 @@ CHORD_RHO = 0.3
 CHORD_G = 0.3
 #: a chord step below CHORD_FULL_STEP (the first of a solve, or one contracting by
 #: CHORD_RHO) is taken in full, without the energy line search
-CHORD_FULL_STEP = 1e-3
+CHORD_FULL_STEP = 1e-2
 _MAX_CHORD = 30
 #: the window of the chord factor (LEVERS["window"]): the nodes from WINDOW_AHEAD before
 #: the crack tip (into the contact zone) to WINDOW_BEHIND after it are ordered last in the
