@@ -15,6 +15,9 @@ import sys
 
 BLAS_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 NO_MALLOC_TRIM = "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_"
+#: the worker's statistical profiler samples every thread's stack every 10 ms under the
+#: GIL: 15-25 % of the time of a solver run (benchmarks/sweep.py, docs/benchmarks_sweep.md)
+NO_PROFILER = "distributed.worker.profile.enabled"
 DEFAULT_WORKERS = 2
 
 
@@ -52,7 +55,7 @@ def start_local_cluster(workers=DEFAULT_WORKERS):
     # a cluster started earlier in this process may have left the variable in os.environ
     saved = os.environ.pop("MALLOC_TRIM_THRESHOLD_", None)
     try:
-        with dask.config.set({NO_MALLOC_TRIM: None}), main_not_reimported():
+        with dask.config.set({NO_MALLOC_TRIM: None, NO_PROFILER: False}), main_not_reimported():
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                    dashboard_address="127.0.0.1:0", env=dict(BLAS_ENV),
                                    silence_logs=logging.ERROR)

@@ -390,6 +390,14 @@ def _serial(tasks, runner, meta):
         yield kw, execute(runner, kw, meta)
 
 
+def expected_cost(kw):
+    """A rank of a run's cost, so that the dearest runs start first (no worker then idles
+    while the last long run finishes): the warm time of the default numerics grows about as
+    (a/a0)^1.16 (1 + b/a0)^0.40 rate^-0.07 (fitted on the 271 runs of the paper's stores;
+    the rate is left out)."""
+    return float(kw["a_a0"]) * math.sqrt(1.0 + float(kw["b_a0"]))
+
+
 def _dask(tasks, runner, meta, scheduler, workers, say=None):
     from distributed import Client, as_completed
 
@@ -413,11 +421,12 @@ def _dask(tasks, runner, meta, scheduler, workers, say=None):
     try:
         # imports in the workers now, so that the first runs (and the ETA) don't pay them
         client.run(_warm_up, runner if isinstance(runner, str) else None)
-        for kw in tasks:
+        for kw in sorted(tasks, key=expected_cost, reverse=True):   # the dearest first
             p = kw["protocol"]
             key = (f"adb-run-b{kw['b_a0']:g}-a{kw['a_a0']:g}-r{kw['rate']:g}-{p.name}-"
                    f"{os.urandom(4).hex()}")
-            fut = client.submit(execute, runner, kw, meta, key=key, pure=False)
+            fut = client.submit(execute, runner, kw, meta, key=key, pure=False,
+                                priority=expected_cost(kw))
             futures[fut.key] = (fut, kw)
         yield None, None   # cluster up and runs submitted: the clock of the ETA starts
         for fut in as_completed([f for f, _ in futures.values()]):

@@ -309,3 +309,35 @@ def test_two_sweeps_on_one_store(tmp_path):
 def test_sigkill_and_resume_local_cluster_many_kills(tmp_path):
     _kill_and_resume(tmp_path, "dask", 0.1, kills=[2, 6, 10, 13], flush_interval=0.0,
                      in_flight=2)
+
+
+def test_dask_sweep_starts_the_dearest_runs_first(tmp_path):
+    """On the cluster the runs start in the order of their expected cost (larger punches and
+    thicker layers first), so that no worker idles at the end while a long run finishes."""
+    from adhesion_db.database.sweep import expected_cost
+    log = tmp_path / "log.jsonl"
+    runner = functools.partial(synthetic_run, log=str(log), cpu_seconds=0.02)
+    sweep(tmp_path / "s.nc", a_a0=[10.0, 40.0], b_a0=[1.0, 30.0, 300.0], rate=[1.0],
+          protocol=["T2"], runner=runner, workers=1, progress=False)
+    keys = _log_keys(log)
+    assert len(keys) == 6
+    costs = [expected_cost({"a_a0": a, "b_a0": b}) for b, a, _, _ in keys]
+    assert costs == sorted(costs, reverse=True), keys
+    assert keys[0][:2] == (300.0, 40.0) and keys[-1][:2] == (1.0, 10.0)
+
+
+def test_local_cluster_workers_run_without_the_profiler():
+    """The local cluster's workers do not sample their threads' stacks (dask's statistical
+    profiler, every 10 ms under the GIL, costs a solver run 15-25 %) and have no
+    MALLOC_TRIM_THRESHOLD_ of dask's nanny."""
+    from adhesion_db.database.cluster import start_local_cluster
+    client, cluster = start_local_cluster(1)
+    try:
+        def state():
+            import dask
+            return (dask.config.get("distributed.worker.profile.enabled"),
+                    os.environ.get("MALLOC_TRIM_THRESHOLD_"))
+        assert list(client.run(state).values()) == [(False, None)]
+    finally:
+        client.close()
+        cluster.close()
