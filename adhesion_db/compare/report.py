@@ -193,8 +193,8 @@ def _legend(ds):
     lines = ["sigma_po_Pa = sigma0 sigma_po_hat (the mean traction at pull-off), "
              f"{ds.attrs.get('formulas', '').split('; ')[1] if 'formulas' in ds.attrs else ''}"
              ", dgamma_eff_J_per_m2 = dgamma0 dgamma_eff_hat; *_err_*: "
-             "interpolation and solver (time sampling) error, not the mesh error of the "
-             "numerics; values rounded to their error; regime: for E0 (slow) / for E_inf "
+             "interpolation error and the runs' stored error bar (error_estimate: mesh, "
+             "time step and peak sampling of the solver); values rounded to their error; regime: for E0 (slow) / for E_inf "
              "(fast)"]
     if "reference" in ds.dims:
         names = [str(n) for n in ds["reference"].values]
