@@ -956,13 +956,17 @@ def tip_resolution(x, H, H_peak, H_zone=1.7):
 #: ERR_TIME (1 - k)/0.9 (max_dH/0.05)^2 (1 - exp(-t_u/(T_RELAX tau))) with a developed
 #: crack, t_u the time from the start of unloading to pull-off, tau the mean retardation
 #: time (the history has little time to go wrong in a fast pull-off);
-#: ERR_TIME_UNIFORM (1 - k)/0.9 (max_dH/0.05)^2 without.  Never below ERR_FLOOR.
+#: ERR_TIME_UNIFORM (1 - k)/0.9 (max_dH/0.05)^2 without; both uniform terms times
+#: UNIFORM_SCALE of the geometry (the circular punch's near-uniform detachments have
+#: time-step errors up to 3.7e-5, the strip's up to 6e-6: the 28 cases of
+#: docs/certification_axisymmetric.md).  Never below ERR_FLOOR.
 ERR_SMOOTH, N_SMOOTH = 2.5e-4, 5.6
 ERR_TRAP, N_TRAP = 1.3e-4, 1.91
 ERR_NODAL = 3.7e-2
 ERR_UNIFORM = 5e-6
 ERR_TIME, T_RELAX = 1.6e-4, 0.15
 ERR_TIME_UNIFORM = 1.5e-5
+UNIFORM_SCALE = {"plane": 1.0, "axisymmetric": 3.0}
 ERR_FLOOR = 1e-5
 
 
@@ -1005,8 +1009,9 @@ def error_estimate(run):
         t_u = run.best[1][0] - float(t[0])
         time = ERR_TIME * visc * dt_scale * -math.expm1(-t_u / (T_RELAX * tau))
     else:
-        mesh = ERR_UNIFORM
-        time = ERR_TIME_UNIFORM * visc * dt_scale
+        g = UNIFORM_SCALE[run.spec.geometry.name]
+        mesh = ERR_UNIFORM * g
+        time = ERR_TIME_UNIFORM * g * visc * dt_scale
     return float(max(mesh + time + samp, ERR_FLOOR))
 
 
