@@ -76,3 +76,20 @@ def test_nodal_rule_converges_and_the_blend_cancels_its_leading_error():
     assert nodal < 0 and nodal_half < 0
     assert abs(nodal_half) < 0.5 * abs(nodal), (nodal, nodal_half)
     assert abs(blend) < abs(nodal_half), (blend, nodal_half)
+
+
+@pytest.mark.parametrize("name", ["a32-b3.24", "bd-std"])
+def test_error_bar_covers_the_error_of_a_uniform_detachment(name):
+    """The stored error bar of a (near-)uniform detachment of the circular punch is at
+    least its error against the extrapolated reference (it was 0.0021 % against an error
+    of 0.0024 % on a32-b3.24 with the strip's calibration)."""
+    ref = _refs()[name]
+    c = ref["case"]
+    args = dict(protocol=c["protocol"], k=c["k"], Sigma0=0.05, foundation=c["foundation"],
+                geometry="axisymmetric", stop_below=0.95)
+    if c["nu"] is not None:
+        args["nu"] = c["nu"]
+    ds = adb.simulate(c["a_a0"], c["b_a0"], c["rate"], **args)
+    err = abs(float(ds.sigma_mean.max()) / ref["extrapolated"] - 1)
+    bar = float(ds.error_estimate)
+    assert err <= bar < 1e-3, (err, bar)
