@@ -152,7 +152,8 @@ def run_one(task):
         rec = dict(sigma_po=float(ds.sigma_mean.max()), status=str(ds.status_message.values),
                    n_steps=int(ds.n_steps), n_newton=int(ds.n_newton),
                    n_rejected=int(ds.attrs["n_rejected"]), n_snaps=int(ds.attrs["n_snaps"]),
-                   n_unknowns=int(ds.attrs["n_nodes"]), wall_time=float(ds.wall_time))
+                   n_unknowns=int(ds.attrs["n_nodes"]), wall_time=float(ds.wall_time),
+                   error_estimate=float(ds.error_estimate))
     except Exception as exc:      # a failing run is a result too
         rec = dict(sigma_po=float("nan"), status=f"error: {type(exc).__name__}: {exc}",
                    wall_time=time.perf_counter() - t0)
@@ -350,6 +351,7 @@ def _scan_summary(cases, done, lab):
         d = done.get((n, lab), {})
         d0 = done.get((n, "default"), {})
         rows.append(dict(case=n, ref=ref, err=100 * (d.get("sigma_po", math.nan) / ref - 1),
+                         bar=100 * d.get("error_estimate", math.nan),
                          found=c["foundation"], prot=c["protocol"],
                          steps=d.get("n_steps") or 0, steps0=d0.get("n_steps") or 0))
     summ = []
@@ -366,13 +368,16 @@ def _scan_summary(cases, done, lab):
         summ.append(dict(set=label, n=len(rr), max=e[-1], worst=w["case"],
                          p95=e[min(len(e) - 1, int(0.95 * len(e)))], median=e[len(e) // 2],
                          over05=sum(x > 0.5 for x in e), over01=sum(x > 0.1 for x in e),
+                         under=sum(abs(r["err"]) > r["bar"] for r in rr if math.isfinite(r["bar"])),
+                         bars=sum(math.isfinite(r["bar"]) for r in rr),
                          steps=sum(r["steps"] for r in rr) / max(sum(r["steps0"] for r in rr), 1)))
     print(f"\n## thin-layer scan, {lab}: |error| % against the default mesh at "
           f"dt/16 (capped at 1); rates {SCAN_RATES[0]:g}-{SCAN_RATES[-1]:g} (13)\n")
     print(markdown(summ, [("cases", "set", ""), ("runs", "n", "d"), ("max abs err %", "max", ".3f"),
                           ("worst case", "worst", ""), ("95th pct %", "p95", ".3f"),
                           ("median %", "median", ".3f"), ("> 0.5 %", "over05", "d"),
-                          ("> 0.1 %", "over01", "d"), ("steps / default", "steps", ".2f")]))
+                          ("> 0.1 %", "over01", "d"), ("bar < error", "under", "d"),
+                          ("with a bar", "bars", "d"), ("steps / default", "steps", ".2f")]))
     return rows
 
 
