@@ -188,6 +188,23 @@ def execute(runner, kw: dict, meta: StoreMeta) -> RunRecord:
 
 
 @contextlib.contextmanager
+def _sigint_deferred():
+    """SIGINT held back (blocked, not lost) while a finished run is saved and counted, so
+    that a Ctrl-C never lands between the two: the count the interrupted sweep reports is
+    what the store holds.  Only in the main thread (where Python raises
+    KeyboardInterrupt) and where the platform can block signals."""
+    if threading.current_thread() is not threading.main_thread() or \
+            not hasattr(signal, "pthread_sigmask"):
+        yield
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+@contextlib.contextmanager
 def _sigint_ignored_while_spawning():
     """SIGINT ignored while the local cluster starts its worker processes: they inherit
     the ignored SIGINT, so a terminal's Ctrl-C (sent to the whole process group) does not
@@ -421,7 +438,7 @@ def _dask(tasks, runner, meta, scheduler, workers, say=None):
     try:
         # imports in the workers now, so that the first runs (and the ETA) don't pay them
         client.run(_warm_up, runner if isinstance(runner, str) else None)
-        for kw in sorted(tasks, key=expected_cost, reverse=True):   # the dearest first
+        for kw in tasks:                   # in the order given: the dearest first
             p = kw["protocol"]
             key = (f"adb-run-b{kw['b_a0']:g}-a{kw['a_a0']:g}-r{kw['rate']:g}-{p.name}-"
                    f"{os.urandom(4).hex()}")
@@ -546,8 +563,8 @@ def sweep(store, a_a0, b_a0, rate, protocol=("T2",), *, scheduler=None, workers=
                         if s == STATUS_MISSING or (retry_failed and s == STATUS_FAILED):
                             tasks.append(dict(a_a0=key[1], b_a0=key[0], rate=key[2],
                                               protocol=p, **spec))
-        # big punches first (more nodes, longer runs): fewer idle workers at the end
-        tasks.sort(key=lambda kw: -kw["a_a0"])
+        # the dearest runs first: fewer idle workers at the end
+        tasks.sort(key=expected_cost, reverse=True)
         # the grid (and any journal of an interrupted sweep) on disk before computing
         st.flush(note=None)
         state = SweepProgress(total=len(tasks))
@@ -565,14 +582,15 @@ def sweep(store, a_a0, b_a0, rate, protocol=("T2",), *, scheduler=None, workers=
                         t_start = time.monotonic()
                         continue
                     rec = _check_key(rec, kw)
-                    st.add_run(rec)
-                    st.journal(rec)
-                    computed += 1
-                    if rec.status == STATUS_FAILED:
-                        failed += 1
-                        state.failed += 1
-                    else:
-                        state.done += 1
+                    with _sigint_deferred():      # saved and counted, or neither
+                        st.add_run(rec)
+                        st.journal(rec)
+                        computed += 1
+                        if rec.status == STATUS_FAILED:
+                            failed += 1
+                            state.failed += 1
+                        else:
+                            state.done += 1
                     now = time.monotonic()
                     # merge the journal now and then; never spend > ~5 % of the time on it
                     if now - last_flush >= max(flush_interval, 20.0 * flush_cost):
