@@ -34,48 +34,55 @@ def _meta(rec):
 def _grow(path, n, flush_every):
     """Add n runs one by one, each on a new rate (the grid grows with every run), in a
     shuffled order, flushing every ``flush_every`` runs as a sweep does.  Returns the cost
-    of each add (add_run + journal) and of each add including its share of the flushes."""
+    of each add (add_run + journal) and of each add including its share of the flushes
+    (printed: the times are measured in benchmarks/store.py), and the bytes each add wrote
+    to the journal."""
+    from adhesion_db.database.journal import journal_path
     tmpl = _templates()
     st = S.Store.open_or_create(path, _meta(tmpl[0]))
+    jp = journal_path(path)
     rates = [0.01 * (1 + i) for i in range(n)]
     random.Random(4).shuffle(rates)
-    add, total = [], []
+    add, total, written = [], [], []
     st.work_at_half = None
     for i, r in enumerate(rates):
         if i == n // 2:
             st.work_at_half = st.rewritten_runs / i
         rec = dataclasses.replace(tmpl[i % len(tmpl)], b_a0=1.0, rate=r)
+        before = os.path.getsize(jp) if os.path.exists(jp) else 0
         t0 = time.perf_counter()
         st.add_run(rec)
         st.journal(rec)
         t1 = time.perf_counter()
+        written.append(os.path.getsize(jp) - before)
         if (i + 1) % flush_every == 0:
             st.flush()
         add.append(t1 - t0)
         total.append(time.perf_counter() - t0)
     st.work_at_end = st.rewritten_runs / n
+    st.journal_bytes = np.array(written)
     st.flush(note="test")
     st.close()
     return st, np.array(add), np.array(total)
 
 
 def _check_amortised(st, n, add, total, work_bound=6.0):
-    # the add itself is O(1): the last 100 adds cost about what the first 100 did (medians:
-    # a group-commit fdatasync once a second lands in one add or another)
+    """O(1) amortised adds, by counts (no timing: the times are printed, and measured in
+    benchmarks/store.py): each add appends the same number of bytes to the journal
+    whatever the store holds, and the merges rewrite a bounded number of runs per run."""
     ratio_add = np.median(add[-100:]) / np.median(add[:100])
-    # with the merges, amortised: the mean cost per run of all n runs against that of the
-    # first n/2 (a merge of the whole store at every flush would make it ~2)
     ratio_total = total.mean() / total[:n // 2].mean()
     work = st.work_at_end
+    jb = st.journal_bytes
     print(f"{n} runs: add last/first 100 = {ratio_add:.2f}; mean cost per run of all / of "
           f"the first half = {ratio_total:.2f}; runs rewritten per run = {work:.2f} (at "
           f"n/2: {st.work_at_half:.2f}); {st.merges} merges, {1e3 * total.mean():.2f} ms "
-          f"per run")
-    assert ratio_add < 3.0
+          f"per run; journal bytes per add {jb[:100].mean():.0f} .. {jb[-100:].mean():.0f}")
+    assert jb.min() > 0                                 # every add is journalled at once
+    assert jb[-100:].mean() < 1.1 * jb[:100].mean()     # and does not grow with the store
     # at most (1 + f) / f with f = CONSOLIDATE_FRACTION, plus the small-store merges; O(store)
-    # merges would rewrite ~n / (2 flush_every) runs per run
+    # merges would rewrite ~n / (2 flush_every) runs per run (20 here, 50 at 100,000)
     assert work < work_bound and st.work_at_half < work_bound
-    assert ratio_total < 1.6
 
 
 def test_adding_runs_costs_O1_amortised(tmp_path):
