@@ -415,6 +415,28 @@ def expected_cost(kw):
     return float(kw["a_a0"]) * math.sqrt(1.0 + float(kw["b_a0"]))
 
 
+def worker_homes(tasks, addresses):
+    """A preferred worker for each task (a list parallel to ``tasks``): the runs that share
+    a layer matrix (the same a/a0 and b/a0) go to one worker, which builds the matrix once
+    and reuses it from its cache, and the groups are spread over the workers by expected
+    cost (largest first onto the least loaded).  A preference, not a restriction: an idle
+    worker still takes (steals) queued runs."""
+    if not addresses:
+        return [None] * len(tasks)
+    groups = {}
+    for i, kw in enumerate(tasks):
+        groups.setdefault((kw["a_a0"], kw["b_a0"]), []).append(i)
+    load = {a: 0.0 for a in addresses}
+    home = [None] * len(tasks)
+    for members in sorted(groups.values(),
+                          key=lambda m: -sum(expected_cost(tasks[i]) for i in m)):
+        addr = min(addresses, key=load.get)
+        for i in members:
+            home[i] = [addr]
+            load[addr] += expected_cost(tasks[i])
+    return home
+
+
 def _dask(tasks, runner, meta, scheduler, workers, say=None):
     from distributed import Client, as_completed
 
@@ -438,12 +460,14 @@ def _dask(tasks, runner, meta, scheduler, workers, say=None):
     try:
         # imports in the workers now, so that the first runs (and the ETA) don't pay them
         client.run(_warm_up, runner if isinstance(runner, str) else None)
-        for kw in tasks:                   # in the order given: the dearest first
+        home = worker_homes(tasks, sorted(client.scheduler_info()["workers"]))
+        for i, kw in enumerate(tasks):     # in the order given: the dearest first
             p = kw["protocol"]
             key = (f"adb-run-b{kw['b_a0']:g}-a{kw['a_a0']:g}-r{kw['rate']:g}-{p.name}-"
                    f"{os.urandom(4).hex()}")
             fut = client.submit(execute, runner, kw, meta, key=key, pure=False,
-                                priority=expected_cost(kw))
+                                priority=expected_cost(kw), workers=home[i],
+                                allow_other_workers=True)
             futures[fut.key] = (fut, kw)
         yield None, None   # cluster up and runs submitted: the clock of the ETA starts
         for fut in as_completed([f for f, _ in futures.values()]):

@@ -341,3 +341,23 @@ def test_local_cluster_workers_run_without_the_profiler():
     finally:
         client.close()
         cluster.close()
+
+
+def test_runs_sharing_a_layer_matrix_prefer_one_worker():
+    """worker_homes: the runs of one (a/a0, b/a0) (one layer matrix) get the same preferred
+    worker, and the groups are spread so that the expected costs of the workers differ by
+    less than the dearest group."""
+    from adhesion_db.database.sweep import expected_cost, worker_homes
+    tasks = [dict(a_a0=a, b_a0=b, rate=r) for a in (32.42, 64.85) for b in (1, 3, 10, 30, 100)
+             for r in (0.1, 1, 10)]
+    home = worker_homes(tasks, ["tcp://w1", "tcp://w2"])
+    by_group = {}
+    for kw, h in zip(tasks, home):
+        by_group.setdefault((kw["a_a0"], kw["b_a0"]), set()).add(h[0])
+    assert all(len(v) == 1 for v in by_group.values())
+    load = {"tcp://w1": 0.0, "tcp://w2": 0.0}
+    for kw, h in zip(tasks, home):
+        load[h[0]] += expected_cost(kw)
+    dearest = max(3 * expected_cost(kw) for kw in tasks)
+    assert abs(load["tcp://w1"] - load["tcp://w2"]) < dearest
+    assert worker_homes(tasks, []) == [None] * len(tasks)
