@@ -61,7 +61,8 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 from convergence import (DEF, DT4, DT16, SIGMA_MAX, effective_sizes,  # noqa: E402
                          extrapolate, finest_factor, load, markdown, observed_order,
-                         parse_variant, provenance, run_tasks, cost_guess)
+                         parse_variant, provenance, reference_row, run_tasks,
+                         cost_guess)
 
 REFS = os.path.join(HERE, "..", "docs", "axisymmetric_reference.json")
 GEOMETRY = "axisymmetric"
@@ -172,30 +173,10 @@ def run_all(names, path, jobs):
 # ----------------------------------------------------------------------------- analysis
 def analyse(name, res):
     c = CASES[name]
-    f = finest_factor(c["a_a0"])
-    get = lambda lab: res.get((name, lab), {}).get("sigma_po", float("nan"))  # noqa: E731
-    row = dict(case=name, a_a0=c["a_a0"], b_a0=c["b_a0"], rate=c["rate"], k=c["k"],
-               protocol=c["protocol"], foundation=c["foundation"], finest_level=f,
-               default=get("default"), default_dt4=get("default dt/4"),
-               default_dt16=get("default dt/16"), mesh2=get("mesh/2"),
-               mesh2_dt4=get("mesh/2 dt/4"), finest=get(f"mesh/{f}"),
-               finest_dt4=get(f"mesh/{f} dt/4"))
-    h = [1.0, 0.5, 1.0 / f]
-    sx, bar, p, how = extrapolate(h, [row["default_dt4"], row["mesh2_dt4"], row["finest_dt4"]],
-                                  upper=SIGMA_MAX)
-    dt_corr = row["default_dt16"] - row["default_dt4"]
-    if not math.isfinite(dt_corr):
-        dt_corr = 0.0
-    ref = sx + dt_corr
-    if ref > SIGMA_MAX:
-        ref, how = SIGMA_MAX, how + ", capped at 1"
-    row.update(p=p, method=how, extrapolated=ref, err_bar=bar + abs(dt_corr))
-    row["err_bar_pct"] = 100 * row["err_bar"] / ref
+    row, f, _ = reference_row(name, c, res)
+    row.pop("dt_corr")
+    row["foundation"] = c["foundation"]
     row["err_refined_pct"] = 100 * (row["default"] / row["finest_dt4"] - 1)
-    row["err_default_pct"] = 100 * (row["default"] / ref - 1)
-    row["dt_err_default_pct"] = 100 * (row["default"] / row["default_dt16"] - 1)
-    row["mesh_err_default_pct"] = 100 * (row["default_dt4"] / sx - 1)
-    row["p_dflt_dt"] = observed_order(h, [row["default"], row["mesh2"], row["finest"]])
     d = res.get((name, "default"), {})
     row.update(status=d.get("status", "missing"), n_unknowns=d.get("n_unknowns"),
                wall_default=d.get("wall_time"), n_steps=d.get("n_steps"),

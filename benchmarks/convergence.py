@@ -281,14 +281,13 @@ def extrapolate(h, s, p_lo=0.7, p_hi=3.0, upper=math.inf):
 SIGMA_MAX = 1.0
 
 
-def analyse(name, res, variants=()):
-    """The reference of a case and the errors of the default (and of the variants).
-
-    Mesh: Richardson on the graded sequence at the refined time step (default dt/4,
-    mesh/2 dt/4, mesh/f dt/4).  Time step: the change from dt/4 to dt/16 on the default
-    mesh is added (as a correction and to the error bar).  The default-time-step mesh
-    sequence (default, mesh/2, mesh/f) is shown too."""
-    c = CASES[name]
+def reference_row(name, c, res):
+    """(row, f, get): the levels of case ``name`` (``c`` its parameters) found in ``res``,
+    and its reference: Richardson on the graded sequence at the refined time step (default
+    dt/4, mesh/2 dt/4, mesh/f dt/4), plus the dt/4 -> dt/16 change of the default mesh
+    (as a correction and in the error bar), capped at SIGMA_MAX; the default's errors
+    against it, split into time step (against dt/16) and mesh (dt/4).  ``get(label)`` is
+    sigma_po of a level."""
     f = finest_factor(c["a_a0"])
     get = lambda lab: res.get((name, lab), {}).get("sigma_po", float("nan"))  # noqa: E731
     row = dict(case=name, a_a0=c["a_a0"], b_a0=c["b_a0"], rate=c["rate"], k=c["k"],
@@ -306,15 +305,27 @@ def analyse(name, res, variants=()):
     ref = sx + dt_corr
     if ref > SIGMA_MAX:       # the dt correction of a noisy (thin-layer) case overshoots
         ref, how = SIGMA_MAX, how + ", capped at 1"
-    row.update(p=p, method=how, extrapolated=ref, err_bar=bar + abs(dt_corr),
-               dt_corr_pct=100 * dt_corr / ref)
+    row.update(p=p, method=how, extrapolated=ref, err_bar=bar + abs(dt_corr), dt_corr=dt_corr)
     row["err_bar_pct"] = 100 * row["err_bar"] / ref
     row["err_default_pct"] = 100 * (row["default"] / ref - 1)
-    # the default's error split: time step (against dt/16 on its mesh) and mesh (dt/4)
     row["dt_err_default_pct"] = 100 * (row["default"] / row["default_dt16"] - 1)
     row["mesh_err_default_pct"] = 100 * (row["default_dt4"] / sx - 1)
     # the same order fitted to the default-time-step sequence (for the table only)
     row["p_dflt_dt"] = observed_order(h, [row["default"], row["mesh2"], row["finest"]])
+    return row, f, get
+
+
+def analyse(name, res, variants=()):
+    """The reference of a case and the errors of the default (and of the variants).
+
+    Mesh: Richardson on the graded sequence at the refined time step (default dt/4,
+    mesh/2 dt/4, mesh/f dt/4).  Time step: the change from dt/4 to dt/16 on the default
+    mesh is added (as a correction and to the error bar).  The default-time-step mesh
+    sequence (default, mesh/2, mesh/f) is shown too."""
+    c = CASES[name]
+    row, f, get = reference_row(name, c, res)
+    row["dt_corr_pct"] = 100 * row.pop("dt_corr") / row["extrapolated"]
+    ref = row["extrapolated"]
     uni = [get(f"M={M}") for M in UNIFORM_M]
     row.update({f"M{M}": v for M, v in zip(UNIFORM_M, uni)})
     if all(math.isfinite(v) for v in uni):

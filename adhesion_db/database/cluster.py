@@ -16,7 +16,7 @@ import sys
 BLAS_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 NO_MALLOC_TRIM = "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_"
 #: the worker's statistical profiler samples every thread's stack every 10 ms under the
-#: GIL: 15-25 % of the time of a solver run (benchmarks/sweep.py, docs/benchmarks_sweep.md)
+#: GIL: 16-36 % more time for a solver run (benchmarks/sweep.py, docs/benchmarks_sweep.md)
 NO_PROFILER = "distributed.worker.profile.enabled"
 DEFAULT_WORKERS = 2
 

@@ -328,7 +328,7 @@ def test_dask_sweep_starts_the_dearest_runs_first(tmp_path):
 
 def test_local_cluster_workers_run_without_the_profiler():
     """The local cluster's workers do not sample their threads' stacks (dask's statistical
-    profiler, every 10 ms under the GIL, costs a solver run 15-25 %) and have no
+    profiler, every 10 ms under the GIL, costs a solver run 16-36 %) and have no
     MALLOC_TRIM_THRESHOLD_ of dask's nanny."""
     from adhesion_db.database.cluster import start_local_cluster
     client, cluster = start_local_cluster(1)

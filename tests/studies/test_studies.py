@@ -215,36 +215,33 @@ def test_shipped_elastic_bounds():
     assert np.all(np.abs(lo[:, 0] / th - 1) < 0.15)
 
 
-def test_shipped_history_negligible():
-    po = adb.pulloff(adb.open_store(_shipped("history.nc")))
+@pytest.mark.parametrize("store", ["history.nc", "axisymmetric_history.nc"])
+def test_shipped_history_negligible(store):
+    """Table 1: the six loading histories change sigma_po by less than 5 % (both punches)."""
+    po = adb.pulloff(adb.open_store(_shipped(store)))
     s = po.sigma_po.sel(a_a0=C.A_A0, rate=C.RATE_HISTORY)
     spread = (s.max("protocol") - s.min("protocol")) / s.sel(protocol="T2")
     assert float(spread.max()) < 0.05
 
 
 def test_shipped_axisymmetric_inside_its_bounds_and_meets_the_strip_when_thin():
-    """The circular punch: E0 run <= sigma_po <= E_inf run (1 %); for b << a it is the
-    strip's thin-layer fracture, for thick layers well above the strip (Kendall 4/pi)."""
+    """The circular punch: E0 run <= sigma_po <= E_inf run (within the certified 0.1 %);
+    for b << a it is the strip's thin-layer fracture, for thick layers well above the
+    strip (Kendall 4/pi)."""
     axi = adb.pulloff(adb.open_store(_shipped("axisymmetric_thickness.nc"))).sigma_po.squeeze(
         ("a_a0", "protocol"), drop=True)
     e0 = adb.pulloff(adb.open_store(_shipped("axisymmetric_elastic_E0.nc"))).sigma_po
     e0 = e0.squeeze(drop=True).values[:, None]
     einf = adb.pulloff(adb.open_store(_shipped("axisymmetric_elastic_Einf.nc"))).sigma_po
     einf = einf.squeeze(drop=True).values[:, None]
-    assert np.all(axi.values >= e0 * 0.99) and np.all(axi.values <= einf * 1.01)
+    tol = all_study.CERTIFIED
+    assert np.all(axi.values >= e0 * (1 - tol)) and np.all(axi.values <= einf * (1 + tol))
     plane = adb.pulloff(adb.open_store(_shipped("thickness.nc"))).sigma_po.squeeze(
         ("a_a0", "protocol"), drop=True)
     ratio = axi.sel(rate=10.0) / plane.sel(b_a0=axi.b_a0.values, method="nearest").sel(
         rate=10.0).values
     assert abs(float(ratio.sel(b_a0=3.2425)) - 1) < 0.01          # b/a = 0.05
     assert float(ratio.isel(b_a0=-1)) > 1.1                       # b/a = 10
-
-
-def test_shipped_axisymmetric_history_negligible():
-    po = adb.pulloff(adb.open_store(_shipped("axisymmetric_history.nc")))
-    s = po.sigma_po.sel(a_a0=C.A_A0, rate=C.RATE_HISTORY)
-    spread = (s.max("protocol") - s.min("protocol")) / s.sel(protocol="T2")
-    assert float(spread.max()) < 0.05
 
 
 # ------------------------------------------------------------ the checks of the claims
