@@ -25,11 +25,11 @@ import json  # noqa: E402
 import math  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
-from concurrent.futures import ProcessPoolExecutor  # noqa: E402
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
-from convergence import CASES, DT4, effective_sizes, finest_factor, provenance  # noqa: E402
+from convergence import (CASES, DT4, cost_guess, effective_sizes, finest_factor,  # noqa: E402
+                         provenance, run_tasks)
 from validation import VALIDATION  # noqa: E402
 
 #: V_c estimators of adb.pulloff compared here
@@ -62,12 +62,13 @@ def run_one(task):
     t0 = time.perf_counter()
     ds = adb.simulate(**case, **kw)
     rec = {"case": name, "level": label, "wall": time.perf_counter() - t0,
-           "sigma_po": float(ds.sigma_mean.max())}
+           "sigma_po": float(ds.sigma_mean.max()), "status": str(ds.status_message.values)}
     for est, deg in DEGREES.items():
         po = adb.pulloff(ds, degree=deg)
         rec[f"V_c_{est}"] = float(po.V_c)
         rec[f"V_c_err_{est}"] = float(po.V_c_err)
         rec["uniform"] = int(po.uniform_detachment)
+    rec["elapsed"] = time.perf_counter() - t0
     return rec
 
 
@@ -85,21 +86,12 @@ def run_all(names, path, jobs):
     done = load(path)
     # the default first: only cases whose crack moves get refined runs
     todo = [(n, cases[n], "default", {}) for n in names if (n, "default") not in done]
-    with ProcessPoolExecutor(jobs) as ex, open(path, "a") as fh:
-        for rec in ex.map(run_one, todo):
-            fh.write(json.dumps(rec) + "\n")
-            fh.flush()
-            done[(rec["case"], "default")] = rec
-        moving = [n for n in names if not done[(n, "default")]["uniform"]]
-        todo = [(n, cases[n], lab, kw) for n in moving for lab, kw in levels(cases[n])[1:]
-                if (n, lab) not in done]
-        todo.sort(key=lambda t: -t[1]["a_a0"] ** 3 * (5 if t[1]["k"] == 1 else 1))
-        for rec in ex.map(run_one, todo):
-            print(f"  {rec['case']:22s} {rec['level']:12s} {rec['wall']:7.1f} s", flush=True)
-            fh.write(json.dumps(rec) + "\n")
-            fh.flush()
-            done[(rec["case"], rec["level"])] = rec
-    return done
+    run_tasks(todo, path, jobs, run_one, done)
+    moving = [n for n in names if not done[(n, "default")]["uniform"]]
+    todo = [(n, cases[n], lab, kw) for n in moving for lab, kw in levels(cases[n])[1:]
+            if (n, lab) not in done]
+    todo.sort(key=lambda t: -cost_guess(t[1], t[2]))
+    return run_tasks(todo, path, jobs, run_one, done)
 
 
 def report(names, done):
