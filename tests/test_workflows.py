@@ -34,6 +34,11 @@ def test_readme_use_block_runs_as_a_script(tmp_path):
     assert "locked by another sweep" not in r.stderr
     assert re.search(r"^b_a0\s", r.stdout, re.M), r.stdout       # the pull-off table
     assert (tmp_path / "sweep.nc").exists()
+    # the standard case (b/a0 6.48, r 10) within the certified 0.1 % of its converged value
+    # (docs/certification.md: 0.929990)
+    row = re.search(r"^6\.48\s+(\S+)\s+(\S+)$", r.stdout, re.M)
+    assert row, r.stdout
+    assert abs(float(row.group(2)) / 0.929990 - 1) < 1e-3, row.group(0)
 
 
 @pytest.mark.parametrize("i", range(1, len(_python_blocks())))
@@ -49,6 +54,10 @@ def test_every_other_readme_block_runs_as_a_script(tmp_path, i):
                        text=True, timeout=600, env=env)
     assert r.returncode == 0, r.stderr[-3000:]
     assert r.stdout.strip(), "the block prints nothing"
+    if 'geometry="axisymmetric"' in block:
+        # the circular punch's standard case within the certified 0.1 % of its extrapolated
+        # reference (docs/axisymmetric_reference.json: 0.895543)
+        assert abs(float(r.stdout.split()[-1]) / 0.895543 - 1) < 1e-3, r.stdout
 
 
 def _fresh_venv(tmp_path):
